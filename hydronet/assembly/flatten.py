@@ -1,0 +1,248 @@
+"""Stage 1 of compilation: bind every component, collect equations and variables with origins.
+
+The result, ``FlatModel``, is pure data: symbols, equations (each tagged with the component that
+wrote it), variable declarations, parameters with values, the external inputs, and connection
+equations generated from a networkx graph of ports (one connection set per connected component).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import casadi as ca
+import networkx as nx
+
+from ..circuit import Circuit
+from ..core import symbols as _symbols
+from ..core.component import Component, Eq
+from ..core.declarations import Parameter, VariableInfo
+from ..core.ports import Port
+from ..errors import ConnectionError_, ModelError, ParameterError
+
+__all__ = ["FlatModel", "FlatEquation", "FlatParameter", "flatten"]
+
+
+@dataclass
+class FlatEquation:
+    """One scalar equation ``residual == 0`` and where it comes from."""
+
+    residual: ca.SX
+    owner: str          # component path, or "connect" for connection equations
+    label: str          # short human description
+
+    def text(self) -> str:
+        return f"{self.owner}: {self.label}"
+
+
+@dataclass
+class FlatParameter:
+    path: str
+    symbol: ca.SX
+    value: float
+    declaration: Parameter
+    owner: str
+
+
+@dataclass
+class FlatModel:
+    """Flattened circuit (output of :func:`flatten`)."""
+
+    name: str
+    components: dict[str, Component]
+    equations: list[FlatEquation]
+    variables: dict[str, VariableInfo]          # path -> info (internal and port variables)
+    symbols: dict[str, ca.SX]                    # path -> symbol
+    derivatives: dict[str, ca.SX]                # variable path -> der symbol
+    parameters: dict[str, FlatParameter]
+    inputs: list[str]                            # paths of external (undriven) signal inputs
+    explicit_starts: set[str] = field(default_factory=set)
+    closed_ports: list[str] = field(default_factory=list)   # unconnected physical ports
+
+
+def flatten(circuit: Circuit) -> FlatModel:
+    """Flatten ``circuit`` into a :class:`FlatModel`; components are bound until ``unbind``.
+
+    Raises
+    ------
+    ModelError
+        A component's equation count does not match its unknowns (named), or a port of a
+        component outside the circuit is connected.
+    """
+    from ..components.fluid import Fluid
+
+    registry = _symbols.DerivativeRegistry()
+    comps: dict[str, Component] = {}
+    fluids_used: dict[str, Component] = {}
+    connections: list[tuple[str, tuple[Port, ...]]] = []
+
+    def walk(c: Circuit, prefix: str, fluid: Any, fluid_path: str) -> None:
+        if c.fluid is not None:
+            fluid, fluid_path = c.fluid, f"{prefix}fluid"
+        for name, comp in c.components.items():
+            path = f"{prefix}{name}"
+            if isinstance(comp, Circuit):
+                walk(comp, path + ".", fluid, fluid_path)
+                continue
+            comps[path] = comp
+            if comp.uses_fluid:
+                if comp._own_fluid is not None:
+                    fluids_used[f"{path}.fluid"] = comp._own_fluid
+                else:
+                    comp._active_fluid = fluid
+                    fluids_used.setdefault(fluid_path, fluid)
+        for ports in c.connections:
+            connections.append((c.name, ports))
+
+    top_fluid = circuit.fluid if circuit.fluid is not None else Fluid()
+    walk(circuit, "", top_fluid, "fluid")
+
+    bound: list[Component] = []
+    try:
+        for path, comp in sorted(comps.items()):
+            comp._bind(path, registry)
+            bound.append(comp)
+        for path, fl in sorted(fluids_used.items()):
+            fl._bind(path, registry)
+            bound.append(fl)
+    except Exception:
+        for comp in bound:
+            comp._unbind()
+        raise
+
+    model = FlatModel(circuit.name, dict(sorted(comps.items())), [], {}, {}, {}, {}, [])
+    try:
+        _collect(model, fluids_used, registry)
+        _connect(model, connections)
+    except Exception:
+        unbind(model, fluids_used)
+        raise
+    model._fluids = fluids_used  # type: ignore[attr-defined]
+    return model
+
+
+def unbind(model: FlatModel, fluids: dict[str, Component] | None = None) -> None:
+    """Release the symbols of every component of ``model`` (they may be compiled again)."""
+    for comp in model.components.values():
+        comp._unbind()
+        comp._active_fluid = None
+    for fl in (fluids if fluids is not None else getattr(model, "_fluids", {})).values():
+        fl._unbind()
+
+
+def _collect(model: FlatModel, fluids: dict[str, Component], registry) -> None:
+    """Variables, parameters and component equations, with the per-component balance check."""
+    owners = list(model.components.items()) + sorted(fluids.items())
+    for path, comp in owners:
+        b = comp._binding
+        for name, decl in comp._parameters.items():
+            model.parameters[f"{path}.{name}"] = FlatParameter(f"{path}.{name}", b.symbols[name],
+                                                               comp._param_values[name], decl, path)
+        for name, decl in comp._variables.items():
+            vp = f"{path}.{name}"
+            model.variables[vp] = VariableInfo(vp, comp._start_values[name], decl.fixed, decl.nominal,
+                                               decl.unit, decl.description, "internal", path)
+            model.symbols[vp] = b.symbols[name]
+            if name in comp._explicit_starts:
+                model.explicit_starts.add(vp)
+        for pname, port in comp._ports.items():
+            for pv in port.declaration.variables():
+                local = f"{pname}.{pv.name}" if pv.name else pname
+                vp = f"{path}.{local}"
+                start = comp._start_values.get(local, pv.start)
+                role = {"across": "across", "through": "through", "input": "input", "output": "output"}[pv.role]
+                model.variables[vp] = VariableInfo(vp, start, None, pv.nominal, pv.unit,
+                                                   port.declaration.description, role, path)
+                model.symbols[vp] = port._symbols[pv.name]
+                if local in comp._explicit_starts:
+                    model.explicit_starts.add(vp)
+
+    _symbols._active.append(registry)
+    try:
+        for path, comp in model.components.items():
+            try:
+                eqs = list(comp.equations())
+            except (ModelError, ParameterError):
+                raise
+            except Exception as exc:
+                raise ModelError(f"{path} ({type(comp).__name__}): equations() failed: {exc}") from exc
+            _check_balance(path, comp, eqs)
+            for i, eq in enumerate(eqs):
+                if not isinstance(eq, Eq):
+                    raise ModelError(f"{path}: equations() must return Eq objects, item {i} is {eq!r}")
+                model.equations.append(FlatEquation(eq.residual, path, eq.origin or f"equation {i + 1}"))
+    finally:
+        _symbols._active.pop()
+    for var, d in registry.items():
+        model.derivatives[var.name()] = d
+
+
+def _check_balance(path: str, comp: Component, eqs: list) -> None:
+    """Modelica's local balance: equations = internal unknowns + physical ports + outputs."""
+    n_internal = len(comp._variables)
+    n_phys = sum(1 for p in comp._ports.values() if not p.kind.signal)
+    n_out = sum(1 for p in comp._ports.values() if p.kind.signal and p.declaration.variables()[0].role == "output")
+    need = n_internal + n_phys + n_out
+    if len(eqs) != need:
+        what = "too many" if len(eqs) > need else "too few"
+        raise ModelError(f"{path} ({type(comp).__name__}) is unbalanced: {len(eqs)} equations for {need} "
+                         f"unknowns ({n_internal} variables + {n_phys} physical ports + {n_out} outputs); "
+                         f"{what} equations")
+
+
+def _connect(model: FlatModel, connections: list[tuple[str, tuple[Port, ...]]]) -> None:
+    """Connection sets from a networkx graph: equal across variables, zero flow sums."""
+    known = {id(c) for c in model.components.values()}
+    graph = nx.Graph()
+    ports_by_path: dict[str, Port] = {}
+    for comp_path, comp in model.components.items():
+        for port in comp._ports.values():
+            ports_by_path[port.path] = port
+            graph.add_node(port.path)
+    for cname, ports in connections:
+        for p in ports:
+            if id(p.owner) not in known:
+                raise ConnectionError_(f"circuit {cname}: port {p.path} belongs to a component that was never "
+                                       "added to the circuit; add it with circuit.add(name, component)")
+        for p in ports[1:]:
+            graph.add_edge(ports[0].path, p.path)
+    for group in sorted((sorted(g) for g in nx.connected_components(graph)), key=lambda g: g[0]):
+        ports = [ports_by_path[p] for p in group]
+        kind = ports[0].kind
+        if kind.signal:
+            _connect_signals(model, ports)
+            continue
+        if len(ports) == 1:
+            model.closed_ports.append(group[0])
+        across = [v.name for v in kind.variables if v.role == "across"]
+        through = [v.name for v in kind.variables if v.role == "through"]
+        for var in across:
+            first = ports[0]._symbols[var]
+            for other in ports[1:]:
+                model.equations.append(FlatEquation(first - other._symbols[var], "connect",
+                                                    f"{ports[0].path}.{var} = {other.path}.{var}"))
+        for var in through:
+            total = ca.SX(0)
+            for p in ports:
+                total = total + p._symbols[var]
+            label = (f"sum of {var} at node {' ,'.join(group)} = 0" if len(ports) > 1
+                     else f"{group[0]}.{var} = 0 (unconnected port, closed)")
+            model.equations.append(FlatEquation(total, "connect", label))
+
+
+def _connect_signals(model: FlatModel, ports: list[Port]) -> None:
+    outs = [p for p in ports if p.declaration.variables()[0].role == "output"]
+    ins = [p for p in ports if p.declaration.variables()[0].role == "input"]
+    if len(outs) > 1:
+        raise ConnectionError_("signal outputs " + ", ".join(p.path for p in outs) +
+                               " are connected together; a signal node takes exactly one output")
+    if not outs:
+        if not ins:
+            return
+        model.inputs.append(ins[0].path)   # undriven: an external input of the system
+        source = ins[0]
+        rest = ins[1:]
+    else:
+        source, rest = outs[0], ins
+    for p in rest:
+        model.equations.append(FlatEquation(p._symbols[""] - source._symbols[""], "connect",
+                                            f"{p.path} = {source.path}"))

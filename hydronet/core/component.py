@@ -1,0 +1,196 @@
+"""``Component``: a Modelica-style model declared by class attributes, and ``Eq``.
+
+A component class declares ``Parameter``, ``Variable`` and port attributes and implements
+``equations()``. Subclasses inherit every declaration and may extend ``equations()`` through
+``super()`` (the Modelica ``extends``); a base class with ``partial = True`` is not balanced on
+its own.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Iterable
+
+import casadi as ca
+
+from ..errors import ModelError, ParameterError
+from .declarations import Parameter, Variable
+from .ports import Port, PortDeclaration
+from .symbols import DerivativeRegistry
+
+__all__ = ["Component", "Eq", "Binding"]
+
+
+class Eq:
+    """An equation ``lhs == rhs``, stored as the residual ``lhs - rhs``.
+
+    Parameters
+    ----------
+    lhs, rhs : expression
+        CasADi expressions (or numbers, or signal ports).
+    """
+
+    __slots__ = ("residual", "origin")
+
+    def __init__(self, lhs: Any, rhs: Any = 0.0) -> None:
+        lhs = lhs.__SX__() if hasattr(lhs, "__SX__") else lhs
+        rhs = rhs.__SX__() if hasattr(rhs, "__SX__") else rhs
+        r = ca.SX(lhs) - ca.SX(rhs)
+        if r.numel() != 1:
+            raise ModelError(f"Eq needs scalar sides, got shape {r.shape}")
+        self.residual: ca.SX = r
+        self.origin: str = ""
+
+    def __repr__(self) -> str:
+        return f"Eq({self.residual} == 0)" + (f" [{self.origin}]" if self.origin else "")
+
+
+@dataclass
+class Binding:
+    """Symbols of one bound component instance (filled by the flattener)."""
+
+    path: str
+    symbols: dict[str, ca.SX] = field(default_factory=dict)
+
+
+class Component:
+    """Base class of every model component.
+
+    Parameters and variable start values are set by keyword: ``Volume(V=1e-4, p=2e5)``.
+    A keyword ``fluid=`` gives a hydraulic component its own fluid instead of the circuit's.
+    """
+
+    #: True for a base class that is not balanced alone (a two-port partial, say)
+    partial: bool = True
+    #: True when equations() use ``self.fluid``
+    uses_fluid: bool = False
+    #: local variables (``"v"``, ``"port.p"``) to keep as states when aliases merge (Modelica's
+    #: stateSelect=prefer): a Volume's pressure rather than a connected port's
+    prefer_states: tuple[str, ...] = ()
+
+    _parameters: dict[str, Parameter]
+    _variables: dict[str, Variable]
+    _port_decls: dict[str, PortDeclaration]
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        if "partial" not in cls.__dict__:
+            cls.partial = False
+        params: dict[str, Parameter] = {}
+        variables: dict[str, Variable] = {}
+        ports: dict[str, PortDeclaration] = {}
+        for klass in reversed(cls.__mro__):
+            for name, attr in klass.__dict__.items():
+                if isinstance(attr, Parameter):
+                    params[name] = attr
+                elif isinstance(attr, Variable):
+                    variables[name] = attr
+                elif isinstance(attr, PortDeclaration):
+                    ports[name] = attr
+        cls._parameters, cls._variables, cls._port_decls = params, variables, ports
+
+    def __init__(self, **kwargs: Any) -> None:
+        self._param_values = {n: p.value for n, p in self._parameters.items()}
+        self._start_values = {n: v.start for n, v in self._variables.items()}
+        self._ports = {n: Port(self, d) for n, d in self._port_decls.items()}
+        self._explicit_starts: set[str] = set()
+        self._binding: Binding | None = None
+        self._path: str | None = None
+        self._own_fluid = kwargs.pop("fluid", None)
+        self._active_fluid = None
+        for key, value in kwargs.items():
+            if key in self._parameters:
+                self.set_parameter(key, value)
+            elif key in self._variables:
+                self.set_start(key, value)
+            else:
+                from ..util import suggest
+                known = list(self._parameters) + list(self._variables)
+                raise ParameterError(f"{type(self).__name__}: unknown parameter or variable '{key}'"
+                                     f"{suggest(key, known)}")
+
+    # -- values ----------------------------------------------------------------------------
+    def set_parameter(self, name: str, value: float) -> None:
+        """Set a parameter's value on this instance (checked for range at compile time)."""
+        if name not in self._parameters:
+            from ..util import suggest
+            raise ParameterError(f"{type(self).__name__}: no parameter '{name}'{suggest(name, list(self._parameters))}")
+        try:
+            self._param_values[name] = float(value)
+        except (TypeError, ValueError):
+            raise ParameterError(f"{type(self).__name__}.{name}: expected a number, got {value!r}") from None
+
+    def set_start(self, name: str, value: float) -> None:
+        """Set a variable's start value on this instance."""
+        known = list(self._variables) + [f"{pn}.{v.name}" if v.name else pn
+                                         for pn, d in self._port_decls.items() for v in d.variables()]
+        if name not in known:
+            from ..util import suggest
+            raise ParameterError(f"{type(self).__name__}: no variable '{name}'{suggest(name, known)}")
+        self._start_values[name] = float(value)
+        self._explicit_starts.add(name)
+
+    @property
+    def fluid(self):
+        """The fluid this component uses: its own (``fluid=``) or, while compiling, the circuit's."""
+        return self._active_fluid if self._active_fluid is not None else self._own_fluid
+
+    @property
+    def parameters(self) -> dict[str, float]:
+        """Current parameter values of this instance, by local name."""
+        return dict(self._param_values)
+
+    # -- hooks for subclasses --------------------------------------------------------------
+    def start_of(self, name: str, default: float) -> float:
+        """Start value of local variable or port variable ``name`` ('x' or 'port.p')."""
+        return self._start_values.get(name, default)
+
+    def equations(self) -> Iterable[Eq]:
+        """Return the component's equations; port flows count as given by the connections."""
+        return []
+
+    def check(self, values: dict[str, float]) -> None:
+        """Check relations between parameter values; raise via ``self.refuse``.
+
+        ``values`` maps local parameter names to the values being used (defaults and overrides).
+        """
+
+    def breakpoints(self, values: dict[str, float]) -> list[float]:
+        """Times [s] at which this component's equations are non-smooth (input steps)."""
+        return []
+
+    def refuse(self, parameter: str, why: str) -> None:
+        """Raise a ParameterError that names this component and the parameter."""
+        where = self._path or type(self).__name__
+        raise ParameterError(f"{where}.{parameter}: {why}")
+
+    # -- binding (used by the flattener) ---------------------------------------------------
+    def _bind(self, path: str, registry: DerivativeRegistry) -> Binding:
+        if self._binding is not None:
+            raise ModelError(f"component {type(self).__name__} is used twice ({self._path} and {path}); "
+                             "create one instance per place")
+        self._path = path
+        binding = Binding(path)
+        for name in self._parameters:
+            binding.symbols[name] = ca.SX.sym(f"{path}.{name}")
+        for name in self._variables:
+            sym = ca.SX.sym(f"{path}.{name}")
+            registry.add(sym)
+            binding.symbols[name] = sym
+        for port in self._ports.values():
+            syms = {}
+            for pv in port.declaration.variables():
+                sym = ca.SX.sym(f"{path}.{port.name}.{pv.name}" if pv.name else f"{path}.{port.name}")
+                registry.add(sym)
+                syms[pv.name] = sym
+            port._symbols = syms
+        self._binding = binding
+        return binding
+
+    def _unbind(self) -> None:
+        self._binding = None
+        for port in self._ports.values():
+            port._symbols = None
+
+    def __repr__(self) -> str:
+        where = f" at {self._path}" if self._path else ""
+        return f"<{type(self).__name__}{where}>"

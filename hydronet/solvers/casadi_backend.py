@@ -1,0 +1,94 @@
+"""CasADi SUNDIALS integrators: ``cvodes`` (ODE, tear variables eliminated by Newton) and ``idas`` (DAE).
+
+Each segment between breakpoints is integrated in normalized time tau in [0, 1]
+(t = t_a + tau*L), so one integrator object serves every segment with the same relative output
+grid; the segment start and length are parameters.
+"""
+from __future__ import annotations
+
+import re
+
+import casadi as ca
+import numpy as np
+
+from .problem import ScaledProblem
+
+__all__ = ["CasadiBackend"]
+
+
+class CasadiBackend:
+    """Integrate a :class:`ScaledProblem` with CasADi's ``cvodes`` or ``idas``."""
+
+    def __init__(self, prob: ScaledProblem, solver: str, rtol: float, atol: float, max_step: float | None) -> None:
+        self.prob, self.solver = prob, solver
+        s = prob.system
+        self.opts = {"abstol": atol, "reltol": rtol, "max_num_steps": 200000}
+        self._cache: dict[tuple, ca.Function] = {}
+        self.max_step = max_step
+        self.stats: dict[str, float] = {}
+        np_, nu = len(s.parameters), len(s.inputs)
+        if solver == "cvodes" and s.nz:
+            rhs, _, _ = prob.explicit_scaled()
+            tau, xs = ca.MX.sym("tau"), ca.MX.sym("xs", s.nx)
+            P = ca.MX.sym("P", np_ + nu + 2)
+            p, u, ta, L = P[:np_], P[np_:np_ + nu], P[np_ + nu], P[np_ + nu + 1]
+            self.dae = {"x": xs, "p": P, "t": tau, "ode": L * rhs(ta + tau * L, xs, p, u)}
+        else:
+            t, xs, zs, p, u = prob.sym
+            tau = ca.SX.sym("tau")
+            ta, L = ca.SX.sym("ta"), ca.SX.sym("L")
+            ode = ca.substitute(prob.ode_s, t, ta + tau * L) * L
+            self.dae = {"x": xs, "p": ca.vertcat(p, u, ta, L), "t": tau, "ode": ode}
+            if solver == "idas" and s.nz:
+                self.dae["z"] = zs
+                self.dae["alg"] = ca.substitute(prob.alg_s, t, ta + tau * L)
+            elif solver == "idas":
+                pass  # idas accepts a pure ODE too
+        self.has_z = "z" in self.dae
+
+    def _integrator(self, taus: tuple[float, ...], length: float) -> ca.Function:
+        key = taus + ((round(self.max_step / length, 12),) if self.max_step else ())
+        f = self._cache.get(key)
+        if f is None:
+            opts = dict(self.opts)
+            if self.max_step:
+                opts["max_step_size"] = self.max_step / length
+            f = ca.integrator("segment", self.solver, self.dae, 0.0, list(taus), opts)
+            self._cache[key] = f
+        return f
+
+    def run(self, ta: float, tb: float, t_out: np.ndarray, xs0: np.ndarray, zs0: np.ndarray,
+            p: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """States (and tear variables) at ``t_out`` (all in (ta, tb], last == tb)."""
+        L = tb - ta
+        taus = tuple(float(v) for v in np.round((t_out - ta) / L, 13))
+        f = self._integrator(taus, L)
+        args = {"x0": xs0, "p": np.concatenate([p, u, [ta, L]])}
+        if self.has_z:
+            args["z0"] = zs0
+        try:
+            out = f(**args)
+        except RuntimeError as exc:
+            raise _Failure(str(exc), ta + _tau_of(str(exc)) * L) from exc
+        st = f.stats()
+        for k in ("nsteps", "nfevals", "nlinsetups", "netfails", "njevals"):
+            if k in st:
+                self.stats[k] = self.stats.get(k, 0) + float(st[k])
+        xs = np.array(out["xf"]).reshape(self.prob.system.nx, len(t_out)).T
+        zs = (np.array(out["zf"]).reshape(self.prob.system.nz, len(t_out)).T if self.has_z
+              else np.zeros((len(t_out), self.prob.system.nz)))
+        return xs, zs
+
+
+class _Failure(RuntimeError):
+    def __init__(self, message: str, t: float) -> None:
+        super().__init__(message)
+        self.t = t
+
+
+def _tau_of(message: str) -> float:
+    m = re.search(r"t\s*=\s*([-+0-9.eE]+)", message)
+    try:
+        return float(m.group(1)) if m else 0.0
+    except ValueError:
+        return 0.0

@@ -1,0 +1,223 @@
+"""``simulate``: initialize, split the horizon at input breakpoints, integrate, collect a Result."""
+from __future__ import annotations
+
+import sys
+import time as _time
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from ..errors import ParameterError, SolverError
+from ..result import Result
+from ..system import System
+from ..util import suggest
+from .casadi_backend import CasadiBackend, _Failure
+from .initialization import steady_state
+from .problem import ScaledProblem
+from .scipy_backend import ScipyBackend
+
+__all__ = ["simulate", "Event", "SOLVERS"]
+
+SOLVERS = ("cvodes", "idas", "bdf", "radau", "lsoda")
+
+
+@dataclass(frozen=True)
+class Event:
+    """A state event: ``value(path) - threshold`` crosses zero (scipy solvers only).
+
+    Parameters
+    ----------
+    path : str
+        Any output path, e.g. ``"clutch.x"``.
+    threshold : float
+        Level in the unit of ``path``.
+    direction : float
+        +1 rising only, -1 falling only, 0 both.
+    terminal : bool
+        Stop the simulation at the first crossing.
+    """
+
+    path: str
+    threshold: float = 0.0
+    direction: float = 0.0
+    terminal: bool = False
+
+
+class _Progress:
+    """Text progress bar on stderr, shown only once a run has lasted more than a second."""
+
+    def __init__(self, enabled: bool, t0: float, t1: float) -> None:
+        self.enabled, self.t0, self.t1 = enabled, t0, t1
+        self.start = _time.perf_counter()
+        self.shown = False
+
+    def update(self, t: float) -> None:
+        if not self.enabled or _time.perf_counter() - self.start < 1.0:
+            return
+        frac = (t - self.t0) / (self.t1 - self.t0)
+        bar = "#" * int(40 * frac)
+        sys.stderr.write(f"\r  simulating [{bar:<40}] {100 * frac:5.1f}%  t = {t:.4g} s")
+        sys.stderr.flush()
+        self.shown = True
+
+    def close(self) -> None:
+        if self.shown:
+            sys.stderr.write("\n")
+
+
+def simulate(system: System, t_end: float, *, solver: str = "cvodes", rtol: float = 1e-6, atol: float = 1e-8,
+             params: dict[str, float] | None = None, start: dict[str, float] | None = None,
+             inputs: dict[str, float] | None = None, t_start: float = 0.0, n_points: int = 501,
+             t_eval: np.ndarray | None = None, init: str = "start", events: list[Event] | None = None,
+             max_step: float | None = None, progress: bool = False) -> Result:
+    """Simulate a compiled system from ``t_start`` to ``t_end``.
+
+    Parameters
+    ----------
+    system : System
+        From :func:`hydronet.compile`.
+    t_end : float
+        End time [s].
+    solver : {"cvodes", "idas", "bdf", "radau", "lsoda"}
+        CasADi SUNDIALS (default) or scipy ``solve_ivp`` methods.
+    rtol, atol : float
+        Relative tolerance; absolute tolerance on states scaled by their nominal values.
+    params, start, inputs : dict, optional
+        Overrides by path: parameter values (no recompilation), state start values, constant
+        values of external inputs.
+    t_start, n_points, t_eval
+        Output grid: ``n_points`` equidistant points, or the explicit sorted array ``t_eval``.
+    init : {"start", "steady"}
+        Start from the start values, or from the steady state at ``t_start``.
+    events : list of Event, optional
+        State events (scipy solvers); found times are in ``Result.events``.
+    max_step : float, optional
+        Largest step [s].
+    progress : bool
+        Show a progress bar when the run lasts more than a second.
+
+    Returns
+    -------
+    Result
+
+    Raises
+    ------
+    SolverError
+        The integrator failed; carries the time reached and the state there.
+    """
+    if solver not in SOLVERS:
+        raise ParameterError(f"unknown solver '{solver}'{suggest(solver, SOLVERS)}; choose one of {', '.join(SOLVERS)}")
+    if not (np.isfinite(t_end) and t_end > t_start):
+        raise ParameterError(f"t_end must be a finite time after t_start={t_start}, got {t_end!r}")
+    for name, tol in (("rtol", rtol), ("atol", atol)):
+        if not tol > 0:
+            raise ParameterError(f"{name} must be > 0, got {tol!r}")
+    if events and solver not in ("bdf", "radau", "lsoda"):
+        raise ParameterError(f"state events need a scipy solver (bdf, radau, lsoda), not '{solver}'")
+    if init not in ("start", "steady"):
+        raise ParameterError(f"init must be 'start' or 'steady', got {init!r}")
+    grid = _grid(t_start, t_end, n_points, t_eval)
+    p = system.param_vector(params)
+    u = system.input_vector(inputs)
+    prob = _problem(system)
+    if init == "steady":
+        op = steady_state(system, params=params, start=start, inputs=inputs, t=t_start)
+        x0, z0 = op.x, op.z
+    else:
+        x0, z0 = system.x_start(params, start), system.z_guess(start)
+    xs0 = x0 / prob.xn
+    zs0 = prob.solve_z(t_start, xs0, p, u, z0 / prob.zn)
+
+    if solver in ("cvodes", "idas"):
+        backend = CasadiBackend(prob, solver, rtol, atol, max_step)
+    else:
+        backend = ScipyBackend(prob, solver, rtol, atol, max_step, events)
+    bps = [b for b in system.breakpoints(p) if t_start < b < t_end]
+    edges = [t_start] + bps + [t_end]
+    bar = _Progress(progress, t_start, t_end)
+    t_rows, xs_rows, zs_rows = [np.array([t_start])], [xs0[None, :]], [zs0[None, :]]
+    xs, zs = xs0, zs0
+    wall = _time.perf_counter()
+    for ta, tb in zip(edges[:-1], edges[1:]):
+        for ca_, cb in _chunks(ta, tb, grid, 20 if progress else 1):
+            inside = grid[(grid > ca_) & (grid <= cb)]
+            pts = inside if len(inside) and inside[-1] == cb else np.append(inside, cb)
+            try:
+                xo, zo = backend.run(ca_, cb, pts, xs, zs, p, u)
+            except _Failure as exc:
+                state = {s: float(v) for s, v in zip(system.states, xs * prob.xn)}
+                bar.close()
+                raise SolverError(f"{system.name}: solver {solver} failed between t = {ca_:g} s and {cb:g} s "
+                                  f"(near t = {exc.t:g} s): {str(exc).strip()[:400]}", exc.t, state) from None
+            keep = np.isin(pts, inside)
+            n_done = len(xo)
+            t_rows.append(pts[:n_done][keep[:n_done]])
+            xs_rows.append(xo[keep[:n_done]])
+            zs_rows.append(zo[keep[:n_done]])
+            xs, zs = xo[-1], zo[-1] if len(zo) else zs
+            bar.update(cb)
+            if getattr(backend, "stopped_at", None) is not None:
+                break
+        if getattr(backend, "stopped_at", None) is not None:
+            break
+    bar.close()
+    t = np.concatenate(t_rows)
+    xs_all, zs_all = np.vstack(xs_rows), np.vstack(zs_rows)
+    if system.nz and not backend.has_z:
+        zs_all = _tears_along(prob, t, xs_all, zs_all[0], p, u)
+    values = _outputs(prob, t, xs_all, zs_all, p, u)
+    stats = dict(backend.stats)
+    stats["wall_time"] = _time.perf_counter() - wall
+    stats["segments"] = len(edges) - 1
+    found = getattr(backend, "found", [])
+    return Result(t, list(system.outputs), values, dict(system.units), list(system.states), solver, stats,
+                  found, dict(zip(system.parameters, p)), system.name)
+
+
+def _problem(system: System) -> ScaledProblem:
+    prob = getattr(system, "_scaled", None)
+    if prob is None:
+        prob = ScaledProblem(system)
+        system._scaled = prob
+    return prob
+
+
+def _grid(t0: float, t1: float, n: int, t_eval) -> np.ndarray:
+    if t_eval is None:
+        if n < 2:
+            raise ParameterError(f"n_points must be >= 2, got {n}")
+        return np.linspace(t0, t1, n)
+    g = np.asarray(t_eval, dtype=float)
+    if g.ndim != 1 or len(g) < 1 or np.any(np.diff(g) <= 0) or g[0] < t0 or g[-1] > t1:
+        raise ParameterError(f"t_eval must be strictly increasing inside [{t0}, {t1}]")
+    return g
+
+
+def _chunks(ta: float, tb: float, grid: np.ndarray, n: int) -> list[tuple[float, float]]:
+    if n <= 1:
+        return [(ta, tb)]
+    inner = grid[(grid > ta) & (grid < tb)]
+    if len(inner) < 2 * n:
+        return [(ta, tb)]
+    cuts = inner[np.linspace(0, len(inner) - 1, n + 1).astype(int)[1:-1]]
+    e = [ta, *cuts, tb]
+    return list(zip(e[:-1], e[1:]))
+
+
+def _tears_along(prob: ScaledProblem, t, xs, z0, p, u) -> np.ndarray:
+    """Tear variables along a trajectory, each Newton solve warm-started from the previous point."""
+    out = np.zeros((len(t), prob.system.nz))
+    z = z0
+    for k in range(len(t)):
+        z = prob.solve_z(float(t[k]), xs[k], p, u, z)
+        out[k] = z
+    return out
+
+
+def _outputs(prob: ScaledProblem, t, xs, zs, p, u) -> np.ndarray:
+    f = prob.output_function()
+    n = len(t)
+    fm = f.map(n)
+    y = fm(ca.DM(t).T, ca.DM(xs.T), ca.DM(zs.T), ca.repmat(ca.DM(p), 1, n), ca.repmat(ca.DM(u), 1, n))
+    return np.array(y).T.reshape(n, -1)

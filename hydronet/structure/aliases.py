@@ -1,0 +1,166 @@
+"""Alias elimination: drop ``a = +-b`` and ``a = known`` equations with a signed union-find.
+
+Connection equations make most of a hydraulic DAE trivial (equal pressures, opposite flows);
+removing them before matching shrinks the problem several-fold. Merging two variables whose
+derivatives both appear (two volumes joined directly) also merges their derivatives, which is
+exactly the index reduction Pantelides' algorithm would perform for that case; it is reported.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import casadi as ca
+
+from ..assembly.flatten import FlatEquation, FlatModel
+from ..core.symbols import time as TIME
+from ..errors import StructureError
+
+__all__ = ["AliasResult", "eliminate_aliases"]
+
+
+@dataclass
+class AliasResult:
+    """Output of :func:`eliminate_aliases`."""
+
+    equations: list[FlatEquation]                 # what is left, aliases substituted
+    root: dict[str, tuple[str, float]]            # var path -> (root path, sign): var = sign*root
+    bound: dict[str, ca.SX]                       # root path -> known expression (params, time, inputs)
+    removed: list[FlatEquation]                   # alias and binding equations
+    merged_states: list[list[str]] = field(default_factory=list)
+    known_states: list[tuple[str, str]] = field(default_factory=list)  # (state path, who fixes it)
+    state_candidates: set[str] = field(default_factory=set)
+
+    def members(self, root: str) -> list[str]:
+        return sorted(v for v, (r, _) in self.root.items() if r == root)
+
+
+def _names(expr: ca.SX) -> list[str]:
+    return [s.name() for s in ca.symvar(expr)]
+
+
+def eliminate_aliases(flat: FlatModel) -> AliasResult:
+    """Find and remove alias and binding equations of ``flat``.
+
+    Raises
+    ------
+    StructureError
+        Two equations fix the same group of aliased variables (e.g. two pressure sources on one
+        node); the error names both components.
+    """
+    var_names = set(flat.symbols) - set(flat.inputs)
+    der_to_var = {d.name(): v for v, d in flat.derivatives.items()}
+    eq_names = [_names(e.residual) for e in flat.equations]
+    state_cand = {der_to_var[n] for names in eq_names for n in names if n in der_to_var}
+
+    parent: dict[str, tuple[str, float]] = {v: (v, 1.0) for v in var_names}
+    bound: dict[str, tuple[ca.SX, FlatEquation]] = {}
+    kept: list[FlatEquation] = []
+    removed: list[FlatEquation] = []
+
+    def find(v: str) -> tuple[str, float]:
+        r, s = parent[v]
+        if r == v:
+            return v, 1.0
+        rr, ss = find(r)
+        parent[v] = (rr, s * ss)
+        return rr, s * ss
+
+    preferred = {f"{path}.{local}" for path, comp in flat.components.items() for local in comp.prefer_states}
+
+    def rank(v: str) -> tuple:
+        info = flat.variables[v]
+        return (0 if v in state_cand else 1, 0 if v in preferred else 1, 0 if info.kind == "internal" else 1,
+                v.count("."), v)
+
+    for eq, names in zip(flat.equations, eq_names):
+        vs = [n for n in names if n in var_names]
+        if any(n in der_to_var for n in names) or len(vs) not in (1, 2):
+            kept.append(eq)
+            continue
+        vsym = ca.vcat([flat.symbols[n] for n in vs])
+        r = eq.residual
+        if not ca.is_linear(r, vsym):
+            kept.append(eq)
+            continue
+        coef = ca.jacobian(r, vsym)
+        if not coef.is_constant():
+            kept.append(eq)
+            continue
+        c = [float(ca.DM(coef[0, i])) for i in range(len(vs))]
+        offset = ca.simplify(ca.substitute(r, vsym, ca.DM.zeros(len(vs))))
+        if len(vs) == 2:
+            if not (offset.is_zero() and abs(abs(c[0]) - abs(c[1])) == 0.0 and c[0] != 0.0):
+                kept.append(eq)
+                continue
+            sign = -c[1] / c[0]                       # a = sign * b
+            (ra, sa), (rb, sb) = find(vs[0]), find(vs[1])
+            if ra == rb:
+                raise StructureError(
+                    f"over-determined: {eq.text()} repeats a relation already implied by other connections "
+                    f"between {vs[0]} and {vs[1]} (a closed loop of rigid connections); remove one connection",
+                    over={eq.owner: [eq.label]})
+            # a = sa*ra, b = sb*rb, a = sign*b  ->  ra = sign*sb/sa * rb
+            rel = sign * sb / sa
+            keep, drop, s_drop = (ra, rb, 1.0 / rel) if rank(ra) <= rank(rb) else (rb, ra, rel)
+            # drop = s_drop * keep
+            if drop in bound and keep in bound:
+                _two_fix(eq, bound[keep][1], bound[drop][1], vs)
+            parent[drop] = (keep, s_drop)
+            if drop in bound:
+                expr, src = bound.pop(drop)
+                bound[keep] = (expr / s_drop, src)
+            removed.append(eq)
+        else:
+            if c[0] == 0.0:
+                kept.append(eq)
+                continue
+            r0, s0 = find(vs[0])
+            expr = -offset / c[0] / s0               # value of the root
+            if r0 in bound:
+                _two_fix(eq, bound[r0][1], eq, vs)
+            bound[r0] = (expr, eq)
+            removed.append(eq)
+
+    root = {v: find(v) for v in sorted(var_names)}
+    result = AliasResult([], root, {k: v[0] for k, v in bound.items()}, removed, state_candidates=state_cand)
+
+    # substitution of eliminated variables and their derivatives
+    old, new = [], []
+    groups: dict[str, list[str]] = {}
+    for v, (r, s) in root.items():
+        groups.setdefault(r, []).append(v)
+    for r, members in sorted(groups.items()):
+        states = [m for m in members if m in state_cand]
+        if r in result.bound:
+            expr = result.bound[r]
+            dexpr = ca.jacobian(expr, TIME) if ca.depends_on(expr, TIME) else ca.SX(0)
+            for m in members:
+                s = root[m][1]
+                old += [flat.symbols[m], flat.derivatives[m]]
+                new += [s * expr, s * dexpr]
+            for m in states:
+                result.known_states.append((m, bound[r][1].owner))
+        else:
+            for m in members:
+                if m == r:
+                    continue
+                s = root[m][1]
+                old += [flat.symbols[m], flat.derivatives[m]]
+                new += [s * flat.symbols[r], s * flat.derivatives[r]]
+            if len(states) > 1:
+                result.merged_states.append(sorted(states))
+    if old:
+        res = ca.substitute([e.residual for e in kept], old, new)
+    else:
+        res = [e.residual for e in kept]
+    result.equations = [FlatEquation(r_, e.owner, e.label) for r_, e in zip(res, kept)]
+    return result
+
+
+def _two_fix(eq: FlatEquation, first: FlatEquation, second: FlatEquation, vs: list[str]) -> None:
+    owners = sorted({first.owner, second.owner, eq.owner} - {"connect"})
+    raise StructureError(
+        f"over-determined: {first.text()} and {second.text()} both fix the value of {' / '.join(vs)} "
+        f"(components {', '.join(owners)}); two sources cannot set the same node: remove one or put a "
+        "resistance between them",
+        over={o: [e.label for e in (first, second, eq) if e.owner == o] for o in owners})
