@@ -22,7 +22,7 @@ class CasadiBackend:
     def __init__(self, prob: ScaledProblem, solver: str, rtol: float, atol: float, max_step: float | None) -> None:
         self.prob, self.solver = prob, solver
         s = prob.system
-        self.opts = {"abstol": atol, "reltol": rtol, "max_num_steps": 200000}
+        self.opts = {"abstol": atol, "reltol": rtol, "max_num_steps": 200000, "show_eval_warnings": False}
         self._cache: dict[tuple, ca.Function] = {}
         self.max_step = max_step
         self.stats: dict[str, float] = {}
@@ -38,19 +38,25 @@ class CasadiBackend:
             tau = ca.SX.sym("tau")
             ta, L = ca.SX.sym("ta"), ca.SX.sym("L")
             ode = ca.substitute(prob.ode_s, t, ta + tau * L) * L
-            self.dae = {"x": xs, "p": ca.vertcat(p, u, ta, L), "t": tau, "ode": ode}
-            if solver == "idas" and s.nz:
-                self.dae["z"] = zs
-                self.dae["alg"] = ca.substitute(prob.alg_s, t, ta + tau * L)
-            elif solver == "idas":
-                pass  # idas accepts a pure ODE too
+            P = ca.vertcat(p, u, ta, L)
+            self.dae = {"x": xs, "p": P, "t": tau, "ode": ode}
+            if solver == "idas":
+                if s.nz:
+                    self.dae["z"] = zs
+                    self.dae["alg"] = ca.substitute(prob.alg_s, t, ta + tau * L)
+                # IDAS needs the initial state derivative: IDACalcIC alone fails on the steep
+                # start-up transients of hydraulics, so it is given exactly (option init_xdot)
+                self._xdot0 = ca.Function("xdot0", [xs, zs, P], [ca.substitute(ode, tau, 0)])
         self.has_z = "z" in self.dae
 
-    def _integrator(self, taus: tuple[float, ...], length: float) -> ca.Function:
+    def _integrator(self, taus: tuple[float, ...], length: float, xdot0: list[float] | None = None) -> ca.Function:
         key = taus + ((round(self.max_step / length, 12),) if self.max_step else ())
-        f = self._cache.get(key)
+        f = None if xdot0 is not None else self._cache.get(key)
         if f is None:
             opts = dict(self.opts)
+            if xdot0 is not None:
+                opts["init_xdot"] = xdot0
+                opts["calc_ic"] = self.prob.system.nz > 0
             if self.max_step:
                 opts["max_step_size"] = self.max_step / length
             f = ca.integrator("segment", self.solver, self.dae, 0.0, list(taus), opts)
@@ -62,8 +68,10 @@ class CasadiBackend:
         """States (and tear variables) at ``t_out`` (all in (ta, tb], last == tb)."""
         L = tb - ta
         taus = tuple(float(v) for v in np.round((t_out - ta) / L, 13))
-        f = self._integrator(taus, L)
-        args = {"x0": xs0, "p": np.concatenate([p, u, [ta, L]])}
+        P = np.concatenate([p, u, [ta, L]])
+        xdot0 = np.array(self._xdot0(xs0, zs0, P)).ravel().tolist() if self.solver == "idas" else None
+        f = self._integrator(taus, L, xdot0)
+        args = {"x0": xs0, "p": P}
         if self.has_z:
             args["z0"] = zs0
         try:
@@ -75,8 +83,8 @@ class CasadiBackend:
             if k in st:
                 self.stats[k] = self.stats.get(k, 0) + float(st[k])
         xs = np.array(out["xf"]).reshape(self.prob.system.nx, len(t_out)).T
-        zs = (np.array(out["zf"]).reshape(self.prob.system.nz, len(t_out)).T if self.has_z
-              else np.zeros((len(t_out), self.prob.system.nz)))
+        nz = self.prob.system.nz
+        zs = (np.array(out["zf"]).reshape(nz, len(t_out)).T if self.has_z else np.zeros((len(t_out), nz)))
         return xs, zs
 
 

@@ -146,10 +146,13 @@ def simulate(system: System, t_end: float, *, solver: str = "cvodes", rtol: floa
             try:
                 xo, zo = backend.run(ca_, cb, pts, xs, zs, p, u)
             except _Failure as exc:
-                state = {s: float(v) for s, v in zip(system.states, xs * prob.xn)}
                 bar.close()
-                raise SolverError(f"{system.name}: solver {solver} failed between t = {ca_:g} s and {cb:g} s "
-                                  f"(near t = {exc.t:g} s): {str(exc).strip()[:400]}", exc.t, state) from None
+                t_fail, xs_fail = _locate_failure(backend, ca_, cb, xs, zs, p, u, exc.t)
+                state = {s: float(v) for s, v in zip(system.states, xs_fail * prob.xn)}
+                raise SolverError(f"{system.name}: solver {solver} failed at t = {t_fail:.6g} s (in the segment "
+                                  f"{ca_:g} .. {cb:g} s); state there: " +
+                                  ", ".join(f"{k} = {v:.4g}" for k, v in state.items()) +
+                                  f". Solver message: {_last_line(str(exc))}", t_fail, state) from None
             keep = np.isin(pts, inside)
             n_done = len(xo)
             t_rows.append(pts[:n_done][keep[:n_done]])
@@ -173,6 +176,31 @@ def simulate(system: System, t_end: float, *, solver: str = "cvodes", rtol: floa
     found = getattr(backend, "found", [])
     return Result(t, list(system.outputs), values, dict(system.units), list(system.states), solver, stats,
                   found, dict(zip(system.parameters, p)), system.name)
+
+
+def _locate_failure(backend, ta: float, tb: float, xs, zs, p, u, hint: float) -> tuple[float, np.ndarray]:
+    """Time and state of an integrator failure, found by halving the remaining interval.
+
+    SUNDIALS reports the failure time only on stderr; a dozen short restarts recover it to
+    about 1e-3 of the segment length.
+    """
+    if hint > ta:
+        return hint, xs
+    step = (tb - ta) / 2
+    t = ta
+    while step > 1e-3 * (tb - ta):
+        try:
+            xo, zo = backend.run(t, t + step, np.array([t + step]), xs, zs, p, u)
+            t, xs = t + step, xo[-1]
+            zs = zo[-1] if len(zo[-1]) else zs
+        except _Failure:
+            step /= 2
+    return t + step, xs
+
+
+def _last_line(message: str) -> str:
+    lines = [ln.strip() for ln in message.strip().splitlines() if ln.strip()]
+    return lines[-1][-300:] if lines else ""
 
 
 def _problem(system: System) -> ScaledProblem:

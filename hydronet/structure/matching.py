@@ -71,19 +71,17 @@ def match(inc: Incidence, *, states: set[str], owner_of: dict[str, str]) -> list
         name = inc.unknowns[j]
         under.setdefault(owner_of.get(name, "?"), []).append(name)
 
-    unmatched = [i for i in range(m) if i not in eq_to_var]
-    if unmatched and not under_vars:
-        # leftover equations: if they involve states only, the DAE has index > 1
-        const = [i for i in over_eqs if any(s.name() in states for s in ca.symvar(inc.equations[i].residual))]
-        if const:
-            comps = sorted({inc.equations[i].owner for i in over_eqs} - {"connect"})
-            sts = sorted({s.name() for i in const for s in ca.symvar(inc.equations[i].residual)
-                          if s.name() in states})
-            raise HighIndexError(
-                f"high index: the equations of {', '.join(comps) or 'the connections'} constrain the states "
-                f"{', '.join(sts)} algebraically (index > 1, e.g. capacitances joined by a rigid relation); "
-                "put a resistance (Orifice, LaminarResistance) between them, or merge them into one Volume",
-                over=over, under=under)
+    # an equation left without any unknown relates states (and knowns) only: index > 1
+    const = [i for i in sorted(over_eqs) if not inc.rows[i]
+             and any(s.name() in states for s in ca.symvar(inc.equations[i].residual))]
+    if const:
+        comps = sorted({inc.equations[i].owner for i in const} - {"connect"})
+        sts = sorted({s.name() for i in const for s in ca.symvar(inc.equations[i].residual) if s.name() in states})
+        raise HighIndexError(
+            f"high index: the equations of {', '.join(comps) or 'the connections'} constrain the states "
+            f"{', '.join(sts)} algebraically (index > 1, e.g. capacitances joined by a rigid relation); "
+            "put a resistance (Orifice, LaminarResistance) between them, or merge them into one Volume",
+            over=over, under=under)
     parts = []
     if over:
         parts.append("over-determined (too many equations): " +

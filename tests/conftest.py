@@ -1,0 +1,36 @@
+"""Shared builders for the engine tests."""
+from __future__ import annotations
+
+import pytest
+
+import hydronet as hn
+from hydronet.components import Fluid, LaminarResistance, Orifice, Tank, Volume
+
+
+def constant_e_fluid(E: float = 1.5e9) -> Fluid:
+    """A fluid with constant bulk modulus, for closed-form comparisons."""
+    return Fluid(E0=E, Kp=0.0)
+
+
+@pytest.fixture
+def laminar_discharge():
+    """Volume (p0 = 100 bar) drained through a laminar resistance to a 2 bar tank, constant E."""
+    c = hn.Circuit("laminar_discharge", fluid=constant_e_fluid())
+    vol = c.add("vol", Volume(V=2e-4, p0=100e5))
+    res = c.add("res", LaminarResistance(G=3e-12))
+    tank = c.add("tank", Tank(p=2e5))
+    c.connect(vol.port, res.a)
+    c.connect(res.b, tank.port)
+    return c
+
+
+@pytest.fixture
+def orifice_drain():
+    """Volume (p0 = 100 bar) drained through an orifice to a tank at 0 Pa, constant E."""
+    c = hn.Circuit("orifice_drain", fluid=constant_e_fluid())
+    vol = c.add("vol", Volume(V=1e-3, p0=100e5))
+    ori = c.add("ori", Orifice(A=1e-6))
+    tank = c.add("tank", Tank(p=0.0))
+    c.connect(vol.port, ori.a)
+    c.connect(ori.b, tank.port)
+    return c
