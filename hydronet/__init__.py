@@ -3,7 +3,7 @@
 Compose components into a :class:`Circuit`, :func:`compile` it into a :class:`System`, and
 :func:`simulate` it with stiff solvers. See the README for sign conventions.
 """
-from . import components, errors
+from . import circuits, components, errors
 from .circuit import Circuit
 from .compiler import compile
 from .core import Component, Eq, Flange, HydraulicPort, Parameter, RealInput, RealOutput, Variable, der, time
@@ -12,5 +12,5 @@ from .solvers import Event, OperatingPoint, simulate, steady_state
 from .system import System
 
 __all__ = ["Circuit", "Component", "Eq", "Flange", "HydraulicPort", "Parameter", "RealInput", "RealOutput",
-           "Variable", "der", "time", "compile", "System", "simulate", "steady_state", "Result", "Event", "OperatingPoint", "components", "errors"]
+           "Variable", "der", "time", "compile", "System", "simulate", "steady_state", "Result", "Event", "OperatingPoint", "components", "circuits", "errors"]
 __version__ = "0.1.0"

@@ -1,0 +1,154 @@
+"""Command line: ``hydronet list | report | simulate | steady ...`` on registered circuits.
+
+Every failure exits non-zero with one line naming what is wrong.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Callable, Sequence
+
+__all__ = ["main"]
+
+_COMMANDS: dict[str, Callable[[argparse.Namespace], int]] = {}
+
+
+def command(name: str):
+    def deco(fn):
+        _COMMANDS[name] = fn
+        return fn
+    return deco
+
+
+def _assignments(items: Sequence[str] | None, what: str) -> dict[str, float]:
+    out: dict[str, float] = {}
+    for item in items or []:
+        if "=" not in item:
+            raise ValueError(f"{what} '{item}' must look like path=value")
+        key, value = item.split("=", 1)
+        try:
+            out[key.strip()] = float(value)
+        except ValueError:
+            raise ValueError(f"{what} '{item}': '{value}' is not a number") from None
+    return out
+
+
+def _system(name: str):
+    import hydronet as hn
+    circuit = hn.circuits.get(name)
+    return circuit, hn.compile(circuit)
+
+
+@command("list")
+def _list(args: argparse.Namespace) -> int:
+    from . import circuits
+    for n in circuits.names():
+        print(f"{n:28s} {circuits.describe(n)}")
+    return 0
+
+
+@command("report")
+def _report(args: argparse.Namespace) -> int:
+    _, system = _system(args.circuit)
+    print(system.report)
+    return 0
+
+
+@command("simulate")
+def _simulate(args: argparse.Namespace) -> int:
+    import hydronet as hn
+    circuit, system = _system(args.circuit)
+    meta = circuit.metadata
+    t_end = args.t_end if args.t_end is not None else meta.get("t_end", 1.0)
+    res = hn.simulate(system, t_end, solver=args.solver or meta.get("solver", "cvodes"),
+                      rtol=args.rtol, atol=args.atol, params=_assignments(args.set, "--set"),
+                      start=_assignments(args.start, "--start"), n_points=args.n_points or meta.get("n_points", 501),
+                      init=args.init, progress=True)
+    paths = args.output or meta.get("csv") or system.states
+    if args.csv:
+        res.to_csv(args.csv, paths=paths)
+        print(f"wrote {args.csv}")
+    if args.plot:
+        res.plot(*(args.output or meta.get("plot") or system.states), file=args.plot)
+        print(f"wrote {args.plot}")
+    for p in paths:
+        print(f"{p:40s} final {res.final(p): .6g} [{res.units.get(p, '')}]")
+    st = res.stats
+    print(f"solver {res.solver}: {st.get('wall_time', 0):.3g} s" +
+          "".join(f", {k} {int(v)}" for k, v in st.items() if k not in ("wall_time",)))
+    return 0
+
+
+@command("steady")
+def _steady(args: argparse.Namespace) -> int:
+    import hydronet as hn
+    _, system = _system(args.circuit)
+    op = hn.steady_state(system, params=_assignments(args.set, "--set"))
+    for i, s in enumerate(system.states):
+        print(f"{s:40s} {op.x[i]: .8g} [{system.units.get(s, '')}]")
+    for p in args.output or []:
+        print(f"{p:40s} {op[p]: .8g} [{system.units.get(p, '')}]")
+    if op.rank_deficiency:
+        print(f"note: {op.rank_deficiency} neutral direction(s) (a family of equilibria) along: " +
+              "; ".join(", ".join(d) for d in op.free_directions))
+    return 0
+
+
+def _parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="hydronet", description="Simulate and analyse hydraulic circuits.")
+    sub = ap.add_subparsers(dest="command", required=True)
+    sub.add_parser("list", help="registered circuits")
+    rp = sub.add_parser("report", help="structure of a circuit's equations")
+    rp.add_argument("circuit")
+    sp = sub.add_parser("simulate", help="simulate a circuit's default scenario")
+    sp.add_argument("circuit")
+    sp.add_argument("--t-end", type=float, default=None, help="end time [s]")
+    sp.add_argument("--set", action="append", metavar="PATH=VALUE", help="parameter override (repeatable)")
+    sp.add_argument("--start", action="append", metavar="PATH=VALUE", help="start value override")
+    sp.add_argument("--solver", default=None, help="cvodes (default), idas, bdf, radau, lsoda")
+    sp.add_argument("--rtol", type=float, default=1e-6)
+    sp.add_argument("--atol", type=float, default=1e-8)
+    sp.add_argument("--n-points", type=int, default=None)
+    sp.add_argument("--init", default="start", choices=["start", "steady"])
+    sp.add_argument("--output", action="append", metavar="PATH", help="variables for CSV/plot (repeatable)")
+    sp.add_argument("--csv", type=Path, default=None, help="write the trajectories as CSV")
+    sp.add_argument("--plot", type=Path, default=None, help="write a plot (PNG)")
+    st = sub.add_parser("steady", help="steady-state operating point")
+    st.add_argument("circuit")
+    st.add_argument("--set", action="append", metavar="PATH=VALUE")
+    st.add_argument("--output", action="append", metavar="PATH")
+    for extra in _EXTRA_PARSERS:
+        extra(sub)
+    return ap
+
+
+#: hooks that add sub-commands from other packages (analysis, fmu)
+_EXTRA_PARSERS: list[Callable] = []
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``hydronet`` console script."""
+    from .errors import HydronetError
+    _load_extensions()
+    args = _parser().parse_args(argv)
+    try:
+        return _COMMANDS[args.command](args)
+    except (HydronetError, ValueError, KeyError, FileNotFoundError) as exc:
+        msg = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        print(f"hydronet {args.command}: error: {msg.strip(chr(34) + chr(39))}", file=sys.stderr)
+        return 2
+
+
+def _load_extensions() -> None:
+    import importlib
+    for mod in ("hydronet.analysis.cli", "hydronet.fmu.cli"):
+        try:
+            importlib.import_module(mod)
+        except ModuleNotFoundError as exc:
+            if not (exc.name and mod.startswith(exc.name)):
+                raise
+
+
+if __name__ == "__main__":
+    sys.exit(main())
