@@ -242,7 +242,7 @@ def _opening(bk: SimpleNamespace, x: Any, u: Any, direction: int) -> Any:
 
 
 def gamma_f(alpha_d: Any, rho: Any) -> Any:
-    """Orifice flow coefficient ``gamma_F = alpha_d*sqrt(2/rho)`` [sqrt(m^3/kg)] (thesis eq. (1.x), [T]).
+    """Orifice flow coefficient ``gamma_F = alpha_d*sqrt(2/rho)`` [sqrt(m^3/kg)], reference section 1 [T].
 
     Parameters
     ----------

@@ -81,7 +81,13 @@ class Damper(FlangeTwoPort):
 
 
 class Fixed(Component):
-    """Fixed point at position ``s0`` [m]."""
+    """Fixed point (housing, wall).
+
+    Parameters
+    ----------
+    s0 : float
+        Position [m], default 0.
+    """
 
     flange = Flange("fixed flange")
     s0 = Parameter(0.0, "m", description="position")
@@ -91,7 +97,13 @@ class Fixed(Component):
 
 
 class ConstantForce(Component):
-    """Constant force ``F`` [N] pushing the connected flange in the positive direction."""
+    """Constant force pushing the connected flange in the positive direction.
+
+    Parameters
+    ----------
+    F : float
+        Force [N], default 0.
+    """
 
     flange = Flange("driven flange")
     F = Parameter(0.0, "N", description="force")

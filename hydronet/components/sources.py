@@ -25,7 +25,13 @@ class PressureSource(Component):
 
 
 class Tank(PressureSource):
-    """Reservoir at constant pressure (default atmospheric, 1e5 Pa); flow into it is ``port.q``."""
+    """Reservoir at constant pressure; the flow into it is ``port.q``.
+
+    Parameters
+    ----------
+    p : float
+        Tank pressure [Pa] (absolute), default 1e5.
+    """
 
 
 class FlowSource(Component):

@@ -86,7 +86,7 @@ def simulate(system: System, t_end: float, *, solver: str = "cvodes", rtol: floa
     params, start, inputs : dict, optional
         Overrides by path: parameter values (no recompilation), state start values, constant
         values of external inputs.
-    t_start, n_points, t_eval
+    t_start, n_points, t_eval : float, int, array, optional
         Output grid: ``n_points`` equidistant points, or the explicit sorted array ``t_eval``.
     init : {"start", "steady"}
         Start from the start values, or from the steady state at ``t_start``.

@@ -1,0 +1,413 @@
+"""Linearization of a compiled system at an operating point, and its modes.
+
+The compiled system is the semi-explicit DAE
+
+    dx/dt = f(t, x, z, p, u),     0 = g(t, x, z, p, u),     y = h(t, x, z, p, u)
+
+with tear variables ``z`` (often none). At an operating point the exact CasADi Jacobians give,
+after eliminating ``z`` by the implicit function theorem (``dz/dx = -g_z^-1 g_x``,
+``dz/du = -g_z^-1 g_u``),
+
+    A = f_x + f_z dz/dx,   B = f_u + f_z dz/du,   C = h_x + h_z dz/dx,   D = h_u + h_z dz/du.
+
+"Inputs" of the linear model are external inputs of the system (unconnected ``RealInput``) and,
+as an extension, any parameter path: the column of a parameter is the sensitivity of the
+derivatives to it, e.g. the ``offset`` of a ``Sine`` block is the small-signal input of that block.
+"""
+from __future__ import annotations
+
+import weakref
+from dataclasses import dataclass, field
+from typing import Any, Iterator, Sequence
+
+import casadi as ca
+import numpy as np
+
+from ..solvers.initialization import OperatingPoint, steady_state
+
+__all__ = ["LinearModel", "Mode", "Modes", "linearize", "jacobian_functions"]
+
+_JAC_CACHE: "weakref.WeakKeyDictionary[Any, ca.Function]" = weakref.WeakKeyDictionary()
+
+
+def jacobian_functions(system: Any) -> ca.Function:
+    """CasADi function ``(t, x, z, p, u) -> (f_x, f_z, f_u, f_p, g_x, g_z, g_u, g_p, h_x, h_z, h_u, h_p)``.
+
+    Built once per system (cached) from the exact symbolic derivatives of ``f_ode``, ``g_alg``
+    and ``f_out``.
+    """
+    fn = _JAC_CACHE.get(system)
+    if fn is not None:
+        return fn
+    t = ca.SX.sym("t")
+    x, z = ca.SX.sym("x", system.nx), ca.SX.sym("z", system.nz)
+    p, u = ca.SX.sym("p", len(system.parameters)), ca.SX.sym("u", len(system.inputs))
+    f = system.f_ode(t, x, z, p, u)
+    g = system.g_alg(t, x, z, p, u)
+    h = system.f_out(t, x, z, p, u)
+    outs = [ca.densify(ca.jacobian(e, v)) for e in (f, g, h) for v in (x, z, u, p)]
+    fn = ca.Function("linearization", [t, x, z, p, u], outs, ["t", "x", "z", "p", "u"],
+                     [f"{e}_{v}" for e in "fgh" for v in "xzup"])
+    _JAC_CACHE[system] = fn
+    return fn
+
+
+# --------------------------------------------------------------------------------------------
+# modes
+
+
+@dataclass(frozen=True)
+class Mode:
+    """One eigenvalue (a conjugate pair counts once, with ``imag >= 0``) of a linear model.
+
+    Attributes
+    ----------
+    eigenvalue : complex
+        Eigenvalue [1/s].
+    natural_frequency : float
+        Undamped natural frequency ``|lambda|/(2 pi)`` [Hz].
+    frequency : float
+        Damped (oscillation) frequency ``|Im lambda|/(2 pi)`` [Hz]; 0 for a real mode.
+    damping : float
+        Damping ratio ``-Re(lambda)/|lambda|`` [-]; negative for a growing mode; 1 for a real
+        decaying mode, 0 for ``lambda = 0``.
+    time_constant : float
+        ``-1/Re(lambda)`` [s]; ``inf`` on the imaginary axis, negative when growing.
+    participation : dict of str to float
+        Share of each state in the mode (participation factors, summing to 1), largest first.
+    """
+
+    eigenvalue: complex
+    natural_frequency: float
+    frequency: float
+    damping: float
+    time_constant: float
+    participation: dict[str, float]
+
+    @property
+    def states(self) -> list[str]:
+        """States this mode moves most (participation >= 10 % of the largest), largest first."""
+        if not self.participation:
+            return []
+        top = max(self.participation.values())
+        return [s for s, v in self.participation.items() if v >= 0.1 * top]
+
+    @property
+    def oscillatory(self) -> bool:
+        return self.frequency > 0.0
+
+    @property
+    def stable(self) -> bool:
+        return self.eigenvalue.real < 0.0
+
+    def __str__(self) -> str:
+        lam = self.eigenvalue
+        kind = (f"{self.frequency:.4g} Hz, damping {self.damping:.3g}" if self.oscillatory
+                else f"real, time constant {self.time_constant:.4g} s")
+        return f"lambda = {lam.real:.5g}{lam.imag:+.5g}j ({kind}); states: {', '.join(self.states)}"
+
+
+@dataclass
+class Modes:
+    """Eigen-analysis of a linear model: every eigenvalue, and the modes with their states.
+
+    Attributes
+    ----------
+    eigenvalues : numpy.ndarray of complex
+        All eigenvalues [1/s], sorted by decreasing real part (least stable first).
+    natural_frequencies : numpy.ndarray
+        ``|lambda|/(2 pi)`` [Hz], same order.
+    damping_ratios : numpy.ndarray
+        ``-Re/|lambda|`` [-], same order.
+    participation : numpy.ndarray
+        Participation factors, shape ``(n_eig, n_states)``; each row sums to 1.
+    states : list of str
+        Column names of ``participation``.
+    right_vectors : numpy.ndarray
+        Right eigenvectors (columns) in physical state units.
+    modes : list of Mode
+        One entry per real eigenvalue and per conjugate pair, least stable first.
+    """
+
+    eigenvalues: np.ndarray
+    natural_frequencies: np.ndarray
+    damping_ratios: np.ndarray
+    participation: np.ndarray
+    states: list[str]
+    right_vectors: np.ndarray
+    modes: list[Mode] = field(default_factory=list)
+
+    @property
+    def max_real(self) -> float:
+        """Largest real part [1/s] (the stability margin; < 0 is asymptotically stable)."""
+        return float(np.max(self.eigenvalues.real)) if len(self.eigenvalues) else -np.inf
+
+    @property
+    def stable(self) -> bool:
+        return self.max_real < 0.0
+
+    @property
+    def dominant(self) -> Mode | None:
+        """The slowest / least damped mode: largest real part (then smallest damping ratio)."""
+        return self.modes[0] if self.modes else None
+
+    def __iter__(self) -> Iterator[Mode]:
+        return iter(self.modes)
+
+    def __len__(self) -> int:
+        return len(self.modes)
+
+    def __getitem__(self, i: int) -> Mode:
+        return self.modes[i]
+
+    def table(self) -> str:
+        """Text table of the modes, least stable first."""
+        rows = [f"{'eigenvalue [1/s]':>30}  {'f_n [Hz]':>10}  {'zeta':>8}  states"]
+        for m in self.modes:
+            lam = m.eigenvalue
+            rows.append(f"{lam.real:>14.6g}{lam.imag:+14.6g}j  {m.natural_frequency:>10.4g}  {m.damping:>8.3g}  "
+                        + ", ".join(f"{s} ({m.participation[s]:.2f})" for s in m.states))
+        return "\n".join(rows)
+
+    __str__ = table
+
+
+def _damping(lam: np.ndarray) -> np.ndarray:
+    mag = np.abs(lam)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        zeta = np.where(mag > 0, -lam.real / np.where(mag > 0, mag, 1.0), 0.0)
+    return zeta
+
+
+def modes_of(A: np.ndarray, states: Sequence[str], scale: np.ndarray | None = None) -> Modes:
+    """Eigenvalues, frequencies, damping ratios and participation factors of ``A``.
+
+    ``scale`` (the states' nominal magnitudes) makes the eigen-solve better conditioned:
+    ``S^-1 A S`` has the same eigenvalues; participation factors are scale invariant.
+    """
+    n = A.shape[0]
+    if n == 0:
+        return Modes(np.zeros(0, complex), np.zeros(0), np.zeros(0), np.zeros((0, 0)), list(states), np.zeros((0, 0)))
+    s = np.ones(n) if scale is None else np.where(np.asarray(scale) > 0, scale, 1.0)
+    As = A * s[None, :] / s[:, None]
+    lam, V = np.linalg.eig(As)
+    try:
+        W = np.linalg.inv(V)          # rows: left eigenvectors with W V = I
+        P = np.abs(V.T * W)           # P[k, i] = |v_ik w_ki|
+    except np.linalg.LinAlgError:    # defective matrix: fall back to right-vector magnitudes
+        P = np.abs(V.T) ** 2
+    P = P / np.where(P.sum(axis=1, keepdims=True) > 0, P.sum(axis=1, keepdims=True), 1.0)
+    zeta = _damping(lam)
+    order = np.lexsort((zeta, -lam.real))          # largest real part first, then least damped
+    lam, P, V, zeta = lam[order], P[order], V[:, order], zeta[order]
+    modes = []
+    for k in range(n):
+        if lam[k].imag < 0 and np.any(np.isclose(lam, np.conj(lam[k]), rtol=1e-9, atol=1e-12)):
+            continue                                # the conjugate with imag > 0 stands for the pair
+        part = {states[i]: float(P[k, i]) for i in np.argsort(-P[k])}
+        re = lam[k].real
+        tc = -1.0 / re if re != 0 else np.inf
+        modes.append(Mode(complex(lam[k]), float(abs(lam[k]) / (2 * np.pi)), float(abs(lam[k].imag) / (2 * np.pi)),
+                          float(zeta[k]), float(tc), part))
+    return Modes(lam, np.abs(lam) / (2 * np.pi), zeta, P, list(states), V * s[:, None], modes)
+
+
+# --------------------------------------------------------------------------------------------
+# linear model
+
+
+@dataclass
+class LinearModel:
+    """``dx/dt = A dx + B du``, ``dy = C dx + D du`` about an operating point (deviations).
+
+    Attributes
+    ----------
+    A, B, C, D : numpy.ndarray
+        State-space matrices in physical units (SI): ``A`` [1/s] and so on.
+    states, inputs, outputs : list of str
+        Paths naming the rows/columns. An input may be a parameter path (sensitivity).
+    x0, u0, y0 : numpy.ndarray
+        Operating point: states, input values (inputs/parameters), outputs.
+    xdot0 : numpy.ndarray
+        ``f`` at the operating point (zero at an equilibrium).
+    x_nominal : numpy.ndarray
+        Typical state magnitudes (used to condition eigen- and frequency-response solves).
+    op : OperatingPoint or None
+        The operating point the model was taken at.
+    """
+
+    A: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+    D: np.ndarray
+    states: list[str]
+    inputs: list[str]
+    outputs: list[str]
+    x0: np.ndarray
+    u0: np.ndarray
+    y0: np.ndarray
+    xdot0: np.ndarray
+    x_nominal: np.ndarray
+    op: OperatingPoint | None = None
+
+    @property
+    def nx(self) -> int:
+        return self.A.shape[0]
+
+    def eig(self) -> Modes:
+        """Eigenvalues, natural frequencies [Hz], damping ratios and participation factors."""
+        return modes_of(self.A, self.states, self.x_nominal)
+
+    @property
+    def poles(self) -> np.ndarray:
+        """Eigenvalues of ``A`` [1/s], least stable first."""
+        return self.eig().eigenvalues
+
+    def is_stable(self) -> bool:
+        """True when every eigenvalue has a negative real part."""
+        return self.eig().stable
+
+    def to_scipy(self):
+        """``scipy.signal.StateSpace(A, B, C, D)`` (continuous time)."""
+        from scipy.signal import StateSpace
+        return StateSpace(self.A, self.B, self.C, self.D)
+
+    def _index(self, names: list[str], item: str | int, what: str) -> int:
+        if isinstance(item, (int, np.integer)):
+            return int(item)
+        try:
+            return names.index(item)
+        except ValueError:
+            raise KeyError(f"linear model: '{item}' is not one of the {what}: {', '.join(names)}") from None
+
+    def frequency_response(self, freqs: Sequence[float] | np.ndarray, input: str | int = 0,
+                           output: str | int = 0) -> np.ndarray:
+        """Complex frequency response ``G(j 2 pi f) = C (j w I - A)^-1 B + D`` for one pair.
+
+        Parameters
+        ----------
+        freqs : array_like
+            Frequencies [Hz].
+        input, output : str or int
+            Input and output path (or index).
+
+        Returns
+        -------
+        numpy.ndarray of complex
+            Output per input, in their units (e.g. m/N).
+        """
+        i = self._index(self.inputs, input, "inputs")
+        o = self._index(self.outputs, output, "outputs")
+        f = np.atleast_1d(np.asarray(freqs, dtype=float))
+        s = np.where(self.x_nominal > 0, self.x_nominal, 1.0)
+        As = self.A * s[None, :] / s[:, None]       # scaled states X = x / s
+        b = self.B[:, i] / s
+        c = self.C[o, :] * s
+        eye = np.eye(self.nx)
+        out = np.empty(len(f), dtype=complex)
+        for k, fk in enumerate(f):
+            if self.nx:
+                out[k] = c @ np.linalg.solve(2j * np.pi * fk * eye - As, b) + self.D[o, i]
+            else:
+                out[k] = self.D[o, i]
+        return out
+
+    def __repr__(self) -> str:
+        return (f"<LinearModel: {self.nx} states, {len(self.inputs)} inputs ({', '.join(self.inputs)}), "
+                f"{len(self.outputs)} outputs>")
+
+
+def linearize(system: Any, op: OperatingPoint | None = None, *, params: dict[str, float] | None = None,
+              inputs: Sequence[str] | None = None, outputs: Sequence[str] | None = None,
+              input_values: dict[str, float] | None = None, start: dict[str, float] | None = None,
+              t: float | None = None) -> LinearModel:
+    """Linear model of ``system`` at an operating point, from the exact CasADi Jacobian.
+
+    Parameters
+    ----------
+    system : System
+        From :func:`hydronet.compile`.
+    op : OperatingPoint, optional
+        Where to linearize. Default: ``hydronet.steady_state(system, params=params,
+        inputs=input_values, start=start)``.
+    params : dict, optional
+        Parameter overrides for the default operating point (ignored when ``op`` is given).
+    inputs : list of str, optional
+        Columns of ``B``/``D``: external input paths (``system.inputs``) or parameter paths.
+        Default: every external input.
+    outputs : list of str, optional
+        Rows of ``C``/``D``: any output path (``system.outputs``) or state path. Default: the states
+        (``C = I``).
+    input_values : dict, optional
+        Values of the external inputs for the default operating point.
+    start : dict, optional
+        Start guesses for the default operating point.
+    t : float, optional
+        Time of the linearization [s] (default the operating point's).
+
+    Returns
+    -------
+    LinearModel
+
+    Notes
+    -----
+    Tear variables are eliminated by the implicit function theorem; this needs ``g_z`` to be
+    regular at the point (it is whenever the torn loops have an isolated solution).
+    """
+    if op is None:
+        op = steady_state(system, params=params, inputs=input_values, start=start)
+    tt = op.t if t is None else float(t)
+    in_paths = list(system.inputs) if inputs is None else list(inputs)
+    out_paths = list(system.states) if outputs is None else list(outputs)
+    J = jacobian_functions(system)
+    mats = [np.array(m) for m in J(tt, op.x, op.z, op.p, op.u)]
+    fx, fz, fu, fp, gx, gz, gu, gp, hx, hz, hu, hp = [
+        m.reshape(r, c) for m, (r, c) in zip(mats, [(J.size1_out(i), J.size2_out(i)) for i in range(12)])]
+    nx, nz = system.nx, system.nz
+
+    # input columns: external inputs or parameters
+    cols_f, cols_g, cols_h, u0 = [], [], [], []
+    for path in in_paths:
+        if path in system.inputs:
+            k = system.inputs.index(path)
+            cols_f.append(fu[:, k]); cols_g.append(gu[:, k]); cols_h.append(hu[:, k]); u0.append(op.u[k])
+        elif path in system.parameters:
+            k = system.parameters.index(path)
+            cols_f.append(fp[:, k]); cols_g.append(gp[:, k]); cols_h.append(hp[:, k]); u0.append(op.p[k])
+        else:
+            raise KeyError(f"linearize: '{path}' is neither an external input nor a parameter of {system.name}; "
+                           f"inputs: {', '.join(system.inputs) or 'none'}")
+    ni = len(in_paths)
+    Fu = np.column_stack(cols_f) if ni else np.zeros((nx, 0))
+    Gu = np.column_stack(cols_g) if ni else np.zeros((nz, 0))
+    Hu = np.column_stack(cols_h) if ni else np.zeros((hx.shape[0], 0))
+
+    if nz:
+        dz_dx = -np.linalg.solve(gz, gx)
+        dz_du = -np.linalg.solve(gz, Gu) if ni else np.zeros((nz, 0))
+    else:
+        dz_dx, dz_du = np.zeros((0, nx)), np.zeros((0, ni))
+    A = fx + fz @ dz_dx
+    B = Fu + fz @ dz_du
+    Hx = hx + hz @ dz_dx
+    Hu_full = Hu + hz @ dz_du
+
+    rows_c, rows_d = [], []
+    for path in out_paths:
+        if path in system.states:
+            i = system.states.index(path)
+            e = np.zeros(nx); e[i] = 1.0
+            rows_c.append(e); rows_d.append(np.zeros(ni))
+            continue
+        k = system.output_index(path)
+        rows_c.append(Hx[k]); rows_d.append(Hu_full[k])
+    C = np.array(rows_c).reshape(len(out_paths), nx)
+    D = np.array(rows_d).reshape(len(out_paths), ni)
+
+    y_all = np.array(system.f_out(tt, op.x, op.z, op.p, op.u)).ravel()
+    y0 = np.array([op.x[system.states.index(p)] if p in system.states else y_all[system.output_index(p)]
+                   for p in out_paths])
+    xdot0 = np.array(system.f_ode(tt, op.x, op.z, op.p, op.u)).ravel()
+    xn = np.where(np.asarray(system.x_nominal) > 0, system.x_nominal, 1.0)
+    return LinearModel(A, B, C, D, list(system.states), in_paths, out_paths, np.array(op.x, float),
+                       np.array(u0, float), y0, xdot0, xn, op)

@@ -1,0 +1,14 @@
+"""FMU export, checking and comparison.
+
+* :func:`export` -- a compiled system (or circuit) as a standalone C FMU, FMI 2.0 or 3.0,
+  Model Exchange and Co-Simulation.
+* :func:`check_model_description` -- hydronet's structural checks of a ``modelDescription.xml``.
+* :func:`compare` -- simulate a model natively and as an FMU and report the differences.
+* :class:`FMUBlock` -- an FMU used as a block of a circuit.
+"""
+from .errors import (BuildError, FMUError, NotAnFMUError, PlatformError, UnsupportedFeatureError,
+                     VariableNameError)
+from .export import export, last_export_info
+
+__all__ = ["export", "last_export_info", "FMUError", "NotAnFMUError", "PlatformError", "VariableNameError",
+           "UnsupportedFeatureError", "BuildError"]
