@@ -210,8 +210,7 @@ class System:
         closed = self._info["closed_ports"]
         if closed:
             lines.append("  unconnected ports (closed, zero flow/force): " + ", ".join(closed))
-        lines.append("  index: 1 after alias elimination" if not al.merged_states
-                     else "  index: reduced to 1 by merging states")
+        lines.append("  index: 1 (after alias elimination" + (" and state merging)" if al.merged_states else ")"))
         return "\n".join(lines)
 
     def __repr__(self) -> str:
