@@ -8,7 +8,10 @@
 """
 from .errors import (BuildError, FMUError, NotAnFMUError, PlatformError, UnsupportedFeatureError,
                      VariableNameError)
+from .block import FMUBlock, FMUPort
+from .check import check_model_description
+from .compare import Comparison, VariableError, compare
 from .export import export, last_export_info
 
-__all__ = ["export", "last_export_info", "FMUError", "NotAnFMUError", "PlatformError", "VariableNameError",
+__all__ = ["FMUBlock", "FMUPort", "export", "last_export_info", "check_model_description", "compare", "Comparison", "VariableError", "FMUError", "NotAnFMUError", "PlatformError", "VariableNameError",
            "UnsupportedFeatureError", "BuildError"]

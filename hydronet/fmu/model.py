@@ -188,8 +188,22 @@ def _check_supported(system: Any) -> None:
                                           "symbol that is neither a state, algebraic, parameter nor input")
 
 
+def real_output_paths(system: Any) -> list[str]:
+    """Paths of the RealOutput ports of a system.
+
+    ``system.real_outputs`` when the system lists them; otherwise the variables the flattener marked
+    with kind ``"output"`` (``system._info["variables"]``, an engine internal).
+    """
+    listed = getattr(system, "real_outputs", None)
+    if listed is not None:
+        return list(listed)
+    info = getattr(system, "_info", None)
+    variables = info.get("variables", {}) if isinstance(info, dict) else {}
+    return [path for path, v in variables.items() if getattr(v, "kind", None) == "output"]
+
+
 def _default_outputs(system: Any) -> list[str]:
-    real_outputs = set(getattr(system, "real_outputs", None) or [])
+    real_outputs = set(real_output_paths(system))
     chosen = list(system.states)
     for path in system.outputs:
         if path in chosen:

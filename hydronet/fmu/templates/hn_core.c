@@ -334,7 +334,7 @@ int hn_directional(hn_model* m, const double* dx, const double* du, double* dxdo
 /* ------------------------------------------------------------------------------------------ */
 /* co-simulation: Rodas3 (Sandu et al. 1997), stiffly accurate, L-stable                        */
 
-static const double hn_ros_a[6] = {2.0, 0.0, 2.0, 0.0, 0.0, 1.0};   /* a21 a31 a32 a41 a42 a43 */
+static const double hn_ros_a[6] = {0.0, 2.0, 0.0, 2.0, 0.0, 1.0};   /* a21 a31 a32 a41 a42 a43 */
 static const double hn_ros_c[6] = {4.0, 1.0, -1.0, 1.0, -1.0, -8.0 / 3.0};
 static const double hn_ros_m[4] = {2.0, 0.0, 1.0, 1.0};
 static const double hn_ros_alpha[4] = {0.0, 0.0, 1.0, 1.0};
