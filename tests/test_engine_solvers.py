@@ -68,8 +68,9 @@ def test_table_and_step_inputs():
     res = hn.simulate(hn.compile(c), 0.06, rtol=1e-10, atol=1e-12, t_eval=[0.01, 0.02, 0.05, 0.06])
     # integral of the piecewise-linear table: areas of the triangles/trapezoids
     areas = np.cumsum([0.5 * 0.01 * 1e-5, 0.0, -1e-5 * 0.03, -1e-5 * 0.01])
-    assert np.allclose(res["vol.port.p"][1:], 1e5 + k * areas, rtol=1e-7)
-    assert np.allclose(res["sig.y"][1:], [1e-5, -1e-5, -1e-5, -1e-5])
+    assert list(res.t) == [0.01, 0.02, 0.05, 0.06]      # exactly the requested grid
+    assert np.allclose(res["vol.port.p"], 1e5 + k * areas, rtol=1e-7)
+    assert np.allclose(res["sig.y"], [1e-5, -1e-5, -1e-5, -1e-5])
     c, k = integrator_bench(Step(offset=0.0, height=3e-6, t0=0.0217))
     res = hn.simulate(hn.compile(c), 0.05, rtol=1e-10, atol=1e-12)
     exact = 1e5 + k * 3e-6 * np.maximum(res.t - 0.0217, 0)

@@ -134,48 +134,126 @@ def simulate(system: System, t_end: float, *, solver: str = "cvodes", rtol: floa
     else:
         backend = ScipyBackend(prob, solver, rtol, atol, max_step, events)
     bps = [b for b in system.breakpoints(p) if t_start < b < t_end]
-    edges = [t_start] + bps + [t_end]
+    blocks = _SampledBlocks(system, t_start, t_end)
+    if blocks and t_eval is None:
+        grid = blocks.grid()   # one output per communication point keeps one cached integrator
+    edges = sorted(set([t_start] + bps + blocks.times() + [t_end]))
     bar = _Progress(progress, t_start, t_end)
-    t_rows, xs_rows, zs_rows = [np.array([t_start])], [xs0[None, :]], [zs0[None, :]]
+    first = grid[0] == t_start
+    t_rows = [np.array([t_start])] if first else []
+    xs_rows, zs_rows = ([xs0[None, :]], [zs0[None, :]]) if first else ([], [])
+    u_rows: list[np.ndarray] = []
     xs, zs = xs0, zs0
     wall = _time.perf_counter()
-    for ta, tb in zip(edges[:-1], edges[1:]):
-        for ca_, cb in _chunks(ta, tb, grid, 20 if progress else 1):
-            inside = grid[(grid > ca_) & (grid <= cb)]
-            pts = inside if len(inside) and inside[-1] == cb else np.append(inside, cb)
-            try:
-                xo, zo = backend.run(ca_, cb, pts, xs, zs, p, u)
-            except _Failure as exc:
-                bar.close()
-                t_fail, xs_fail = _locate_failure(backend, ca_, cb, xs, zs, p, u, exc.t)
-                state = {s: float(v) for s, v in zip(system.states, xs_fail * prob.xn)}
-                raise SolverError(f"{system.name}: solver {solver} failed at t = {t_fail:.6g} s (in the segment "
-                                  f"{ca_:g} .. {cb:g} s); state there: " +
-                                  ", ".join(f"{k} = {v:.4g}" for k, v in state.items()) +
-                                  f". Solver message: {_last_line(str(exc))}", t_fail, state) from None
-            keep = np.isin(pts, inside)
-            n_done = len(xo)
-            t_rows.append(pts[:n_done][keep[:n_done]])
-            xs_rows.append(xo[keep[:n_done]])
-            zs_rows.append(zo[keep[:n_done]])
-            xs, zs = xo[-1], zo[-1] if len(zo) else zs
-            bar.update(cb)
-            if getattr(backend, "stopped_at", None) is not None:
+    stopped = False
+    try:
+        blocks.begin(t_start)
+        if blocks:
+            u = blocks.exchange(t_start, prob, xs, zs, p, u)
+        if first:
+            u_rows.append(u[None, :])
+        for ta, tb in zip(edges[:-1], edges[1:]):
+            if blocks and ta > t_start:
+                u = blocks.exchange(ta, prob, xs, zs, p, u)
+            blocks.advance(ta, tb - ta)
+            for ca_, cb in _chunks(ta, tb, grid, 20 if progress else 1):
+                inside = grid[(grid > ca_) & (grid <= cb)]
+                pts = inside if len(inside) and inside[-1] == cb else np.append(inside, cb)
+                try:
+                    xo, zo = backend.run(ca_, cb, pts, xs, zs, p, u)
+                except _Failure as exc:
+                    bar.close()
+                    t_fail, xs_fail = _locate_failure(backend, ca_, cb, xs, zs, p, u, exc.t)
+                    state = {s: float(v) for s, v in zip(system.states, xs_fail * prob.xn)}
+                    raise SolverError(f"{system.name}: solver {solver} failed at t = {t_fail:.6g} s (in the "
+                                      f"segment {ca_:g} .. {cb:g} s); state there: " +
+                                      ", ".join(f"{k} = {v:.4g}" for k, v in state.items()) +
+                                      f". Solver message: {_last_line(str(exc))}", t_fail, state) from None
+                keep = np.isin(pts, inside)[:len(xo)]
+                t_rows.append(pts[:len(xo)][keep])
+                xs_rows.append(xo[keep])
+                zs_rows.append(zo[keep])
+                u_rows.append(np.repeat(u[None, :], int(keep.sum()), axis=0))
+                xs, zs = xo[-1], zo[-1] if len(zo) else zs
+                bar.update(cb)
+                if getattr(backend, "stopped_at", None) is not None:
+                    stopped = True
+                    break
+            if stopped:
                 break
-        if getattr(backend, "stopped_at", None) is not None:
-            break
-    bar.close()
+    finally:
+        blocks.end()
+        bar.close()
     t = np.concatenate(t_rows)
-    xs_all, zs_all = np.vstack(xs_rows), np.vstack(zs_rows)
+    xs_all, zs_all, u_all = np.vstack(xs_rows), np.vstack(zs_rows), np.vstack(u_rows)
     if system.nz and not backend.has_z:
-        zs_all = _tears_along(prob, t, xs_all, zs_all[0], p, u)
-    values = _outputs(prob, t, xs_all, zs_all, p, u)
+        zs_all = _tears_along(prob, t, xs_all, zs0, p, u_all)
+    values = _outputs(prob, t, xs_all, zs_all, p, u_all)
     stats = dict(backend.stats)
     stats["wall_time"] = _time.perf_counter() - wall
     stats["segments"] = len(edges) - 1
     found = getattr(backend, "found", [])
     return Result(t, list(system.outputs), values, dict(system.units), list(system.states), solver, stats,
                   found, dict(zip(system.parameters, p)), system.name)
+
+
+class _SampledBlocks:
+    """The co-simulated blocks of a system and their communication points (see core.sampled)."""
+
+    def __init__(self, system: System, t0: float, t1: float) -> None:
+        from ..core.sampled import HELD_PREFIX, SampledBlock
+        self.system = system
+        self.blocks = [(path, c) for path, c in system._info["components"].items() if isinstance(c, SampledBlock)]
+        self.t0, self.t1 = t0, t1
+        self._held = {}
+        self._reads = {}
+        for path, c in self.blocks:
+            if not c.step > 0:
+                raise ParameterError(f"{path}: communication step must be > 0, got {c.step!r}")
+            self._held[path] = {n: system.inputs.index(f"{path}.{HELD_PREFIX}{n}") for n in c.output_names()}
+            self._reads[path] = {n: system.output_index(f"{path}.{n}") for n in c.input_names()}
+        self._due: dict[str, float] = {}
+
+    def __bool__(self) -> bool:
+        return bool(self.blocks)
+
+    def times(self) -> list[float]:
+        out: set[float] = set()
+        for _, c in self.blocks:
+            n = int(np.floor((self.t1 - self.t0) / c.step + 1e-9))
+            out.update(float(self.t0 + k * c.step) for k in range(1, n + 1) if self.t0 + k * c.step < self.t1)
+        return sorted(out)
+
+    def grid(self) -> np.ndarray:
+        return np.array([self.t0] + self.times() + [self.t1])
+
+    def begin(self, t0: float) -> None:
+        for path, c in self.blocks:
+            c.begin(t0)
+            self._due[path] = t0
+
+    def exchange(self, t: float, prob: ScaledProblem, xs, zs, p, u) -> np.ndarray:
+        u = u.copy()
+        y = None
+        for path, c in self.blocks:
+            if abs(t - self._due[path]) > 1e-9 * max(1.0, abs(t)):
+                continue
+            if y is None:
+                y = np.array(self.system.f_out(t, xs * prob.xn, zs * prob.zn, p, u)).ravel()
+            outs = c.exchange(t, {n: float(y[i]) for n, i in self._reads[path].items()})
+            for n, i in self._held[path].items():
+                u[i] = float(outs[n])
+        return u
+
+    def advance(self, t: float, h: float) -> None:
+        for path, c in self.blocks:
+            if abs(t - self._due[path]) <= 1e-9 * max(1.0, abs(t)):
+                c.advance(t, c.step)
+                self._due[path] = t + c.step
+
+    def end(self) -> None:
+        for _, c in self.blocks:
+            c.end()
 
 
 def _locate_failure(backend, ta: float, tb: float, xs, zs, p, u, hint: float) -> tuple[float, np.ndarray]:
@@ -233,19 +311,19 @@ def _chunks(ta: float, tb: float, grid: np.ndarray, n: int) -> list[tuple[float,
     return list(zip(e[:-1], e[1:]))
 
 
-def _tears_along(prob: ScaledProblem, t, xs, z0, p, u) -> np.ndarray:
+def _tears_along(prob: ScaledProblem, t, xs, z0, p, u_rows) -> np.ndarray:
     """Tear variables along a trajectory, each Newton solve warm-started from the previous point."""
     out = np.zeros((len(t), prob.system.nz))
     z = z0
     for k in range(len(t)):
-        z = prob.solve_z(float(t[k]), xs[k], p, u, z)
+        z = prob.solve_z(float(t[k]), xs[k], p, u_rows[k], z)
         out[k] = z
     return out
 
 
-def _outputs(prob: ScaledProblem, t, xs, zs, p, u) -> np.ndarray:
+def _outputs(prob: ScaledProblem, t, xs, zs, p, u_rows) -> np.ndarray:
     f = prob.output_function()
     n = len(t)
     fm = f.map(n)
-    y = fm(ca.DM(t).T, ca.DM(xs.T), ca.DM(zs.T), ca.repmat(ca.DM(p), 1, n), ca.repmat(ca.DM(u), 1, n))
+    y = fm(ca.DM(t).T, ca.DM(xs.T), ca.DM(zs.T), ca.repmat(ca.DM(p), 1, n), ca.DM(u_rows.T))
     return np.array(y).T.reshape(n, -1)
