@@ -9,3 +9,18 @@ from .sources import ControlledFlowSource, ControlledPressureSource, FlowSource,
 __all__ = ["FlangeTwoPort", "HydraulicTwoPort", "Fluid", "LaminarResistance", "Orifice", "Volume",
            "ConstantForce", "Damper", "Fixed", "Force", "Mass", "Spring", "ControlledFlowSource",
            "ControlledPressureSource", "FlowSource", "PressureSource", "Tank", "Add", "Constant", "Gain", "Ramp", "Sine", "Step", "Table"]
+
+from .actuators import Clutch
+from .edges import CircularEdge, RectangularEdge, TriangularEdge
+from .lines import Inductance
+from .mechanics_extra import EndStop, ForceSensor, PositionSensor, VelocitySensor
+from .pumps import FixedDisplacementPump, VariableDisplacementVanePump
+from .resistances import AnnularGap, Leakage, Throttle, VariableOrifice
+from .sensors import FlowSensor, PressureSensor
+from .valves import CheckValve, PressureControlValve, ReliefValve, SpoolBody, SpoolValve3Way
+from .volumes import PistonVolume
+
+__all__ += ["Clutch", "CircularEdge", "RectangularEdge", "TriangularEdge", "Inductance", "EndStop", "ForceSensor",
+            "PositionSensor", "VelocitySensor", "FixedDisplacementPump", "VariableDisplacementVanePump",
+            "AnnularGap", "Leakage", "Throttle", "VariableOrifice", "FlowSensor", "PressureSensor", "CheckValve",
+            "PressureControlValve", "ReliefValve", "SpoolBody", "SpoolValve3Way", "PistonVolume"]

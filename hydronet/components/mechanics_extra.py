@@ -1,0 +1,218 @@
+"""Contact and sensing for 1-D translational mechanics: end stops and position/velocity/force sensors.
+
+The contact law is shared by every component with stops (``EndStop``, ``SpoolBody``,
+``PressureControlValve``, ``Clutch``): a penalty spring with damping only while penetrating, C1
+in the position and exactly zero away from the stop (no spurious force outside contact), with
+its stiffness set from a contact frequency and the stopped mass rather than from a time step.
+"""
+from __future__ import annotations
+
+import math
+from typing import Any, Iterable
+
+import casadi as ca
+
+from ..core import Component, Eq, Flange, Parameter, RealOutput, der
+from .base import FlangeTwoPort
+
+__all__ = ["smooth_ramp", "smooth_unit_step", "clip_negative", "contact_force", "contact_stiffness", "contact_damping",
+           "StopParameters",
+           "EndStop", "PositionSensor", "VelocitySensor", "ForceSensor"]
+
+
+def smooth_unit_step(x: Any, eps: Any) -> Any:
+    """C1 step: 0 for ``x <= -eps``, 1 for ``x >= eps``, cubic ``t^2*(3 - 2t)`` in between.
+
+    ``t = (x + eps)/(2*eps)``. Exactly 0 or 1 outside the band, unlike a sigmoid.
+    """
+    t = ca.fmin(ca.fmax((x + eps) / (2 * eps), 0.0), 1.0)
+    return t * t * (3.0 - 2.0 * t)
+
+
+def smooth_ramp(x: Any, eps: Any) -> Any:
+    """C2 ``max(x, 0)``: the integral of :func:`smooth_unit_step`; exact for ``|x| >= eps``.
+
+    In the band it is ``2*eps*(t^3 - t^4/2)``, which meets 0 at ``x = -eps`` and ``x`` at ``x = eps``
+    with matching first and second derivatives.
+    """
+    t = ca.fmin(ca.fmax((x + eps) / (2 * eps), 0.0), 1.0)
+    band = 2.0 * eps * t ** 3 * (1.0 - 0.5 * t)
+    return ca.if_else(x >= eps, x, band)
+
+
+def clip_negative(x: Any, w: Any) -> Any:
+    """C1 ``max(x, 0)`` that is exact outside ``(0, w)``: 0 for ``x <= 0``, ``x`` for ``x >= w``,
+    ``2*x^2/w - x^3/w^2`` in between (monotonic, below ``x``)."""
+    t = ca.fmin(ca.fmax(x, 0.0), w)
+    return ca.if_else(x >= w, x, t * t * (2.0 - t / w) / w)
+
+
+def contact_force(pen: Any, pen_rate: Any, k: Any, d: Any, eps: Any) -> Any:
+    """Compressive contact force [N] of a penalty stop, never pulling.
+
+    ``F = clip(k*ramp(pen) + d*step(pen)*pen_rate)``: a spring ``k`` on the penetration ``pen`` [m]
+    and a damper ``d`` on its rate, the damper active only in contact (both exactly zero for
+    ``pen <= -eps``); the clip (:func:`clip_negative`) removes the adhesive force a damper would exert
+    while the bodies separate. Its width, ``1e-3*k*eps`` (the spring force of a thousandth of the
+    smoothing width), leaves any contact force above it exact.
+
+    Parameters
+    ----------
+    pen : expression
+        Penetration depth [m], > 0 in contact.
+    pen_rate : expression
+        d(pen)/dt [m/s].
+    k, d : expression
+        Contact stiffness [N/m] and damping [N s/m].
+    eps : expression
+        Smoothing width [m], > 0.
+    """
+    raw = k * smooth_ramp(pen, eps) + d * smooth_unit_step(pen, eps) * pen_rate
+    return clip_negative(raw, 1e-3 * k * eps)
+
+
+def contact_stiffness(m: Any, f: Any) -> Any:
+    """Stiffness [N/m] that makes mass ``m`` [kg] ring at ``f`` [Hz] on the stop: ``m*(2*pi*f)^2``."""
+    return m * (2.0 * math.pi * f) ** 2
+
+
+def contact_damping(m: Any, f: Any, zeta: Any) -> Any:
+    """Damping [N s/m] giving damping ratio ``zeta`` in contact: ``2*zeta*m*2*pi*f``."""
+    return 2.0 * zeta * m * 2.0 * math.pi * f
+
+
+class StopParameters:
+    """Mixin: two smooth end stops at ``x_min`` and ``x_max`` for a body of mass ``stop_mass()``.
+
+    Parameters
+    ----------
+    x_min, x_max : float
+        Stop positions [m], ``x_min < x_max``; defaults -1e-3 and 1e-3.
+    f_stop : float
+        Contact frequency [Hz] of the mass on a stop, > 0, default 2000.
+    zeta_stop : float
+        Damping ratio in contact [-], >= 0, default 0.7.
+    eps_stop : float
+        Smoothing width of the contact [m], > 0, default 1e-6.
+    """
+
+    x_min = Parameter(-1e-3, "m", description="lower end stop position")
+    x_max = Parameter(1e-3, "m", description="upper end stop position")
+    f_stop = Parameter(2000.0, "Hz", positive=True, description="contact frequency on the stops")
+    zeta_stop = Parameter(0.7, "1", bounds=(0.0, None), description="damping ratio in contact")
+    eps_stop = Parameter(1e-6, "m", positive=True, description="contact smoothing width")
+
+    def stop_mass(self) -> Any:
+        raise NotImplementedError
+
+    def stop_force(self, x: Any, v: Any) -> Any:
+        """Net force [N] of both stops on the body at position ``x`` moving at ``v`` (+ pushes +x)."""
+        m = self.stop_mass()
+        k = contact_stiffness(m, self.f_stop)
+        d = contact_damping(m, self.f_stop, self.zeta_stop)
+        lower = contact_force(self.x_min - x, -v, k, d, self.eps_stop)
+        upper = contact_force(x - self.x_max, v, k, d, self.eps_stop)
+        return lower - upper
+
+    def check_stops(self, values: dict[str, float]) -> None:
+        if not values["x_min"] < values["x_max"]:
+            self.refuse("x_max", f"must be above x_min = {values['x_min']!r} m, got {values['x_max']!r} m")
+        if values["eps_stop"] > 0.1 * (values["x_max"] - values["x_min"]):
+            self.refuse("eps_stop", f"smoothing width {values['eps_stop']!r} m is more than a tenth of the "
+                        f"travel x_max - x_min = {values['x_max'] - values['x_min']!r} m")
+
+
+class EndStop(StopParameters, Component):
+    """Two smooth end stops acting on the connected flange (penalty contact, reference section 1).
+
+    Force on the body: ``F = F_c(x_min - s, -v) - F_c(s - x_max, v)`` with the penalty law of
+    :func:`contact_force`, stiffness ``k = m*(2*pi*f_stop)^2``, damping ``2*zeta_stop*m*2*pi*f_stop``
+    (only while in contact); ``s``, ``v``: flange position and velocity.
+
+    Ports
+    -----
+    flange : Flange
+        The stopped body.
+
+    Parameters
+    ----------
+    m : float
+        Mass of the stopped body [kg], > 0, default 0.01 (sets the contact stiffness).
+    x_min, x_max : float
+        Stop positions [m], ``x_min < x_max``; defaults -1e-3 and 1e-3.
+    f_stop : float
+        Contact frequency [Hz], > 0, default 2000.
+    zeta_stop : float
+        Damping ratio in contact [-], >= 0, default 0.7.
+    eps_stop : float
+        Smoothing width of the contact [m], > 0, default 1e-6 (at most a tenth of the travel).
+    """
+
+    flange = Flange("stopped body")
+    m = Parameter(0.01, "kg", positive=True, description="mass of the stopped body")
+
+    def stop_mass(self) -> Any:
+        return self.m
+
+    def check(self, values: dict[str, float]) -> None:
+        self.check_stops(values)
+
+    def equations(self) -> Iterable[Eq]:
+        s = self.flange.s
+        # the force on the body is -flange.f (sum at the node)
+        return [Eq(-self.flange.f, self.stop_force(s, der(s)))]
+
+
+class PositionSensor(Component):
+    """Ideal position sensor: ``s = flange.s`` [m], no force.
+
+    Ports
+    -----
+    flange : Flange
+    s : RealOutput
+        Position [m].
+    """
+
+    flange = Flange("measured flange")
+    s = RealOutput("position [m]", unit="m", nominal=1e-3)
+
+    def equations(self) -> Iterable[Eq]:
+        return [Eq(self.flange.f, 0), Eq(self.s, self.flange.s)]
+
+
+class VelocitySensor(Component):
+    """Ideal velocity sensor: ``v = d(flange.s)/dt`` [m/s], no force.
+
+    Ports
+    -----
+    flange : Flange
+    v : RealOutput
+        Velocity [m/s].
+    """
+
+    flange = Flange("measured flange")
+    v = RealOutput("velocity [m/s]", unit="m/s")
+
+    def equations(self) -> Iterable[Eq]:
+        return [Eq(self.flange.f, 0), Eq(self.v, der(self.flange.s))]
+
+
+class ForceSensor(FlangeTwoPort):
+    """Ideal force sensor between flanges a and b (rigid): ``f`` is the force transmitted from a to b.
+
+    ``a.s = b.s``; ``f = b.f`` (tension positive, the sign of :class:`Spring`).
+
+    Ports
+    -----
+    a, b : Flange
+    f : RealOutput
+        Transmitted force [N].
+    """
+
+    f = RealOutput("transmitted force [N]", unit="N")
+
+    def force_equation(self) -> Eq:
+        return Eq(self.a.s, self.b.s)
+
+    def equations(self) -> Iterable[Eq]:
+        return [*super().equations(), Eq(self.f, self.b.f)]
