@@ -61,13 +61,18 @@ def _check_parameters(flat: FlatModel, overrides: dict[str, float] | None = None
         why = fp.declaration.violation(values[path])
         if why:
             raise ParameterError(f"{path}: {why} ({fp.declaration.description or fp.declaration.unit})")
-    check_components(flat.components, values)
+    check_components(flat.components, values, flat.fluid_of)
 
 
-def check_components(components: dict, values: dict[str, float]) -> None:
-    """Call ``Component.check`` with each component's local parameter values."""
+def check_components(components: dict, values: dict[str, float], fluid_of: dict[str, str]) -> None:
+    """Call ``Component.check`` with each component's local parameter values, plus its fluid's as
+    ``fluid.<name>``."""
     for path, comp in components.items():
         local = {n: values[f"{path}.{n}"] for n in comp._parameters}
+        fp = fluid_of.get(path)
+        if fp is not None:
+            prefix = fp + "."
+            local.update({"fluid." + k[len(prefix):]: v for k, v in values.items() if k.startswith(prefix)})
         comp._path = path
         comp.check(local)
 
@@ -184,5 +189,6 @@ def _flat_info(flat: FlatModel) -> dict:
         "components": dict(flat.components),
         "declarations": {k: fp.declaration for k, fp in flat.parameters.items()},
         "closed_ports": list(flat.closed_ports),
+        "fluid_of": dict(flat.fluid_of),
         "variables": dict(flat.variables),
     }

@@ -107,7 +107,7 @@ class System:
                 raise ParameterError(f"{path}: {why}")
             p[self._param_index[path]] = value
         from .compiler import check_components
-        check_components(self._info["components"], dict(zip(self.parameters, p)))
+        check_components(self._info["components"], dict(zip(self.parameters, p)), self._info["fluid_of"])
         return p
 
     def input_vector(self, inputs: dict[str, float] | None = None) -> np.ndarray:

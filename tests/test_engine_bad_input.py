@@ -101,3 +101,26 @@ def test_connecting_foreign_or_mismatched_ports():
     c.connect(v.port, stray.port)
     with pytest.raises(hn.errors.ConnectionError_, match="never added"):
         hn.compile(c)
+
+
+def test_fluid_override_reaches_component_checks_and_inviscid_orifice_is_finite():
+    from hydronet.components import Fluid, PressureSource, Throttle
+    c = hn.Circuit("visc")
+    a = c.add("a", PressureSource(p=2e5))
+    th = c.add("th", Throttle())
+    t = c.add("t", Tank())
+    c.connect(a.port, th.a)
+    c.connect(th.b, t.port)
+    system = hn.compile(c)
+    with pytest.raises(ParameterError, match=r"th.l: a laminar throttle needs a fluid viscosity > 0"):
+        hn.simulate(system, 0.1, params={"fluid.eta": 0.0})
+    # an inviscid fluid has no laminar range: the orifice law stays finite (0) at dp = 0
+    c2 = hn.Circuit("inviscid", fluid=Fluid(eta=0.0))
+    s1 = c2.add("s1", PressureSource(p=1e5))
+    s2 = c2.add("s2", PressureSource(p=1e5))
+    o = c2.add("o", Orifice())
+    c2.connect(s1.port, o.a)
+    c2.connect(o.b, s2.port)
+    sys2 = hn.compile(c2)
+    q = float(sys2.f_out(0, [], [], sys2.p_default, [])[sys2.output_index("o.a.q")])
+    assert q == 0.0

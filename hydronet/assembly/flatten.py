@@ -57,6 +57,7 @@ class FlatModel:
     inputs: list[str]                            # paths of external (undriven) signal inputs
     explicit_starts: set[str] = field(default_factory=set)
     closed_ports: list[str] = field(default_factory=list)   # unconnected physical ports
+    fluid_of: dict[str, str] = field(default_factory=dict)  # component path -> path of its fluid
 
 
 def flatten(circuit: Circuit) -> FlatModel:
@@ -74,6 +75,7 @@ def flatten(circuit: Circuit) -> FlatModel:
     comps: dict[str, Component] = {}
     fluids_used: dict[str, Component] = {}
     connections: list[tuple[str, tuple[Port, ...]]] = []
+    fluid_of: dict[str, str] = {}
 
     def walk(c: Circuit, prefix: str, fluid: Any, fluid_path: str) -> None:
         if c.fluid is not None:
@@ -87,9 +89,11 @@ def flatten(circuit: Circuit) -> FlatModel:
             if comp.uses_fluid:
                 if comp._own_fluid is not None:
                     fluids_used[f"{path}.fluid"] = comp._own_fluid
+                    fluid_of[path] = f"{path}.fluid"
                 else:
                     comp._active_fluid = fluid
                     fluids_used.setdefault(fluid_path, fluid)
+                    fluid_of[path] = fluid_path
         for ports in c.connections:
             connections.append((c.name, ports))
 
@@ -109,7 +113,7 @@ def flatten(circuit: Circuit) -> FlatModel:
             comp._unbind()
         raise
 
-    model = FlatModel(circuit.name, dict(sorted(comps.items())), [], {}, {}, {}, {}, [])
+    model = FlatModel(circuit.name, dict(sorted(comps.items())), [], {}, {}, {}, {}, [], fluid_of=fluid_of)
     try:
         _collect(model, fluids_used, registry)
         _connect(model, connections)

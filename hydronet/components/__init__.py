@@ -24,3 +24,7 @@ __all__ += ["Clutch", "CircularEdge", "RectangularEdge", "TriangularEdge", "Indu
             "PositionSensor", "VelocitySensor", "FixedDisplacementPump", "VariableDisplacementVanePump",
             "AnnularGap", "Leakage", "Throttle", "VariableOrifice", "FlowSensor", "PressureSensor", "CheckValve",
             "PressureControlValve", "ReliefValve", "SpoolBody", "SpoolValve3Way", "PistonVolume"]
+
+from .control import PI, Feedback, FirstOrder, Integrator, LimPI
+
+__all__ += ["Integrator", "FirstOrder", "Feedback", "PI", "LimPI"]

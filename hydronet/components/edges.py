@@ -119,7 +119,7 @@ class _EdgeGap:
         if values["ecc"] > values["dr"]:
             self.refuse("ecc", f"eccentricity {values['ecc']!r} m exceeds the radial clearance "
                                f"dr = {values['dr']!r} m; it must lie in [0, dr]")
-        require_viscosity(self, "dr", "the leakage model (leakage=True)")
+        require_viscosity(self, "dr", "the leakage model (leakage=True)", values)
 
     def check_geometry(self, values: dict[str, float]) -> None:
         self.check_gap(values)

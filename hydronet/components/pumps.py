@@ -62,7 +62,7 @@ class _DisplacementPump(Component):
 
     def check(self, values: dict[str, float]) -> None:
         if values["C_leak"] > 0:
-            require_viscosity(self, "C_leak", "laminar pump leakage")
+            require_viscosity(self, "C_leak", "laminar pump leakage", values)
 
     def pump_equations(self) -> list[Eq]:
         q = self.n * self.displacement() - self.leakage()

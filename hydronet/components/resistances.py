@@ -11,17 +11,18 @@ from .base import HydraulicTwoPort
 __all__ = ["VariableOrifice", "Throttle", "AnnularGap", "Leakage", "require_viscosity"]
 
 
-def require_viscosity(component: Any, parameter: str, why: str) -> None:
-    """Refuse a laminar model whose fluid has zero viscosity (compile-time value of the fluid).
+def require_viscosity(component: Any, parameter: str, why: str, values: dict[str, float]) -> None:
+    """Refuse a laminar model whose fluid has zero viscosity.
 
-    ``Component.check`` sees only the component's own parameters; the fluid is read from the
-    component while the circuit compiles (an override of ``fluid.eta`` passed to ``simulate`` is not
-    seen here).
+    ``values`` is the dict given to ``Component.check``: the component's parameters plus its fluid's
+    under ``fluid.<name>`` (so an override ``params={"fluid.eta": 0}`` is refused too).
     """
-    fl = component.fluid
-    if fl is None:
-        return
-    eta = fl.parameters["eta"]
+    eta = values.get("fluid.eta")
+    if eta is None:
+        fl = component.fluid
+        if fl is None:
+            return
+        eta = fl.parameters["eta"]
     if not eta > 0:
         component.refuse(parameter, f"{why} needs a fluid viscosity > 0, but the fluid's eta = {eta!r} Pa s; "
                                     "give the fluid a viscosity (Fluid(eta=...))")
@@ -89,7 +90,7 @@ class Throttle(HydraulicTwoPort):
     l = Parameter(0.01, "m", positive=True, description="channel length")  # noqa: E741 - thesis name
 
     def check(self, values: dict[str, float]) -> None:
-        require_viscosity(self, "l", "a laminar throttle")
+        require_viscosity(self, "l", "a laminar throttle", values)
 
     def flow_equation(self) -> Eq:
         return Eq(self.flow(), edge_laws.throttle_flow(self.a.p, self.b.p, D=self.D, l=self.l,
@@ -125,7 +126,7 @@ class AnnularGap(HydraulicTwoPort):
 
     def check(self, values: dict[str, float]) -> None:
         _check_eccentricity(self, values)
-        require_viscosity(self, "dr", "a laminar annular gap")
+        require_viscosity(self, "dr", "a laminar annular gap", values)
 
     def flow_equation(self) -> Eq:
         return Eq(self.flow(), edge_laws.annular_gap_flow(self.a.p, self.b.p, D=self.D, dr=self.dr, l=self.l,
@@ -165,7 +166,7 @@ class Leakage(HydraulicTwoPort):
 
     def check(self, values: dict[str, float]) -> None:
         _check_eccentricity(self, values)
-        require_viscosity(self, "dr", "leakage through a laminar gap")
+        require_viscosity(self, "dr", "leakage through a laminar gap", values)
 
     def flow_equation(self) -> Eq:
         fl = self.fluid

@@ -16,7 +16,8 @@ def reg_root(dp: Any, dp_t: Any) -> Any:
     """Signed square root regularized at zero: ``dp / (dp^2 + dp_t^2)^(1/4)``.
 
     Equals ``sign(dp)*sqrt(|dp|)`` for ``|dp| >> dp_t`` and is linear (slope ``1/sqrt(dp_t)``)
-    near zero: the laminar transition of an orifice. Odd in ``dp`` and infinitely smooth.
+    near zero: the laminar transition of an orifice. Odd in ``dp`` and infinitely smooth. A floor of
+    1e-6 Pa^2 under ``dp_t^2`` keeps it finite for ``dp_t = 0``.
 
     Parameters
     ----------
@@ -25,7 +26,9 @@ def reg_root(dp: Any, dp_t: Any) -> Any:
     dp_t : expression
         Transition pressure [Pa], > 0.
     """
-    return dp / (dp * dp + dp_t * dp_t) ** 0.25
+    # the 1e-6 Pa^2 floor keeps 0/0 away when dp_t = 0 (an inviscid fluid has no laminar range);
+    # it changes the flow only within ~1 mPa of dp = 0
+    return dp / (dp * dp + dp_t * dp_t + 1e-6) ** 0.25
 
 
 def smooth_abs(x: Any, eps: Any) -> Any:
