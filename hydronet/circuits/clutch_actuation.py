@@ -36,10 +36,12 @@ CLUTCH_DEFAULTS = {
     "p_line": (15e5, "Pa", "main regulator set pressure (absolute, approx.) [R]"),
     "A_reg": (5e-5, "m^2", "main regulator feedback area [R]"),
     "m_reg": (0.02, "kg", "main regulator spool mass [R]"),
-    "d_reg": (20.0, "N*s/m", "main regulator damping [R]"),
+    "d_reg": (150.0, "N*s/m", "main regulator damping (stable: see tests) [R]"),
     "c_reg": (1e4, "N/m", "main regulator spring stiffness [R]"),
-    "D_reg": (0.008, "m", "main regulator bore diameter [R]"),
+    "D_reg": (0.004, "m", "main regulator bore diameter [R]"),
     "u_reg": (2e-4, "m", "main regulator overlap [R]"),
+    "x_stroke": (3e-3, "m", "control valve spool stroke (end stops at +-x_stroke) [R]"),
+    "d_valve": (10.0, "N*s/m", "control valve spool damping [R]"),
     "V_valve": (2e-6, "m^3", "volume between the control valve and the feed orifice [R]"),
     "A_feed": (3e-5, "m^2", "feed line to the clutch (orifice) [R]"),
     "A_K": (5e-3, "m^2", "clutch piston area, reference section 5 range [R]"),
@@ -98,7 +100,8 @@ def clutch_actuation(geometry: str = "triangular", leakage: bool = True, **overr
     reg = c.add("regulator", SpoolBody(m=v["m_reg"], d=v["d_reg"], c=v["c_reg"], A_F=v["A_reg"],
                                        F0=-v["A_reg"] * (v["p_line"] - 1e5), x_min=-2e-3, x_max=2e-3))
     reg_edge = c.add("regulator_edge", RectangularEdge(direction=-1, u=v["u_reg"], D=v["D_reg"]))
-    valve = c.add("valve", PressureControlValve(geometry=geometry, leakage=leakage))
+    valve = c.add("valve", PressureControlValve(geometry=geometry, leakage=leakage, d=v["d_valve"],
+                                                x_min=-v["x_stroke"], x_max=v["x_stroke"]))
     chamber = c.add("valve_chamber", Volume(V=v["V_valve"], p0=1e5))
     feed = c.add("feed", Orifice(A=v["A_feed"]))
     clutch = c.add("clutch", Clutch(A_K=v["A_K"], F_K0=v["F_K0"], c_K=v["c_K"], x_fill=v["x_fill"]))

@@ -156,7 +156,7 @@ def simulate(system: System, t_end: float, *, solver: str = "cvodes", rtol: floa
             if blocks and ta > t_start:
                 u = blocks.exchange(ta, prob, xs, zs, p, u)
             blocks.advance(ta, tb - ta)
-            for ca_, cb in _chunks(ta, tb, grid, 20 if progress else 1):
+            for ca_, cb in _chunks(ta, tb, grid, 10 if progress else 1):
                 inside = grid[(grid > ca_) & (grid <= cb)]
                 pts = inside if len(inside) and inside[-1] == cb else np.append(inside, cb)
                 try:
@@ -301,10 +301,12 @@ def _grid(t0: float, t1: float, n: int, t_eval) -> np.ndarray:
 
 
 def _chunks(ta: float, tb: float, grid: np.ndarray, n: int) -> list[tuple[float, float]]:
+    """Split a segment for the progress bar; only long segments (each restart of a stiff
+    integrator costs its start-up steps)."""
     if n <= 1:
         return [(ta, tb)]
     inner = grid[(grid > ta) & (grid < tb)]
-    if len(inner) < 2 * n:
+    if len(inner) < 100 * n:
         return [(ta, tb)]
     cuts = inner[np.linspace(0, len(inner) - 1, n + 1).astype(int)[1:-1]]
     e = [ta, *cuts, tb]
