@@ -91,8 +91,10 @@ class Variable(_Declaration):
     start : float
         Start value: the initial condition of a state, the first guess of an algebraic variable.
     fixed : bool or None
-        Whether the start is imposed at initialization. None (default): imposed for states in a
-        plain start, free in a steady-state start.
+        Whether the start is imposed at initialization. A plain start (``init="start"``) uses
+        every state's start value. In a steady-state start (``init="steady"``,
+        :func:`hydronet.steady_state`) states with ``fixed=True`` keep their start and their
+        derivative equation is dropped; the others (None, the default, or False) are solved for.
     nominal : float
         Typical magnitude; the solvers integrate ``value / nominal`` so one tolerance fits all.
     unit : str
