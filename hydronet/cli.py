@@ -151,4 +151,6 @@ def _load_extensions() -> None:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    # run the importable module's main, so that extensions registering into hydronet.cli are seen
+    from hydronet.cli import main as _main
+    sys.exit(_main())

@@ -89,6 +89,26 @@ class System:
         """(state index, sign) when ``path`` is a state or an alias of one, else None."""
         return self._member_state.get(path)
 
+    @property
+    def real_outputs(self) -> list[str]:
+        """Paths of every ``RealOutput`` port of the circuit's components."""
+        return sorted(k for k, v in self._info["variables"].items() if v.kind == "output")
+
+    @property
+    def sampled_blocks(self) -> list[str]:
+        """Paths of co-simulated blocks (``SampledBlock``), whose outputs are held by ``simulate``."""
+        from .core.sampled import SampledBlock
+        return [p for p, c in self._info["components"].items() if isinstance(c, SampledBlock)]
+
+    def refuse_sampled_blocks(self, what: str) -> None:
+        """Raise when the system contains co-simulated blocks: only ``simulate`` steps them."""
+        blocks = self.sampled_blocks
+        if blocks:
+            from .errors import ModelError
+            raise ModelError(f"{self.name}: {what} is not possible with the co-simulated block(s) "
+                             f"{', '.join(blocks)}: their outputs exist only while simulate() steps them; "
+                             "use the block's native equations (a hydronet component) instead")
+
     # -- parameters -------------------------------------------------------------------------
     def param_vector(self, params: dict[str, float] | None = None) -> np.ndarray:
         """Parameter vector with ``params`` overrides, range-checked (``ParameterError`` names the path)."""

@@ -171,4 +171,4 @@ def test_fmu_block_interface(fmus, tmp_path):
     with pytest.raises(VariableNameError, match="vol1.V"):
         FMUBlock(paths["2.0"], parameters={"vol1.VV": 1.0})
     with pytest.raises(UnsupportedFeatureError, match="external function"):
-        block.component()
+        block.component(interface="ModelExchange")

@@ -354,6 +354,9 @@ def linearize(system: Any, op: OperatingPoint | None = None, *, params: dict[str
     Tear variables are eliminated by the implicit function theorem; this needs ``g_z`` to be
     regular at the point (it is whenever the torn loops have an isolated solution).
     """
+    refuse = getattr(system, "refuse_sampled_blocks", None)
+    if refuse is not None:
+        refuse("a linearization")
     if op is None:
         op = steady_state(system, params=params, inputs=input_values, start=start)
     tt = op.t if t is None else float(t)

@@ -1,118 +1,477 @@
-"""``FMUBlock``: an FMU as a block of a circuit (its inputs and outputs become signal ports).
+"""``FMUBlock``: a Co-Simulation FMU as a block of a circuit (its inputs and outputs become signal ports).
 
-Status: the FMU's interface is read and checked (file, platform binary, names, causalities), and the
-port table is built. Embedding the FMU into a compiled circuit needs engine support that does not
-exist yet; :meth:`FMUBlock.component` says exactly what is missing instead of failing obscurely.
+The FMU runs as a :class:`hydronet.core.SampledBlock`: at every communication point ``t_k`` the
+circuit's values at its input ports are handed to the FMU (``fmi2SetReal`` / ``fmi3SetFloat64``),
+the FMU outputs are read and held constant while the circuit integrates ``[t_k, t_k + step]``, and
+the FMU advances its own state with ``doStep(t_k, step)``. This is the classic sample-and-hold
+coupling of a fixed-step co-simulation master.
+
+Example::
+
+    block = FMUBlock("controller.fmu", step=1e-4, parameters={"setpoint.k": 12e5})
+    ctrl = circuit.add("ctrl", block.component())
+    circuit.connect(sensor.p, ctrl.error_u2)
+    circuit.connect(ctrl.pi_y, valve.F_M)
+
+Model Exchange is not embedded: see :meth:`FMUBlock.component`.
 """
 from __future__ import annotations
 
-import io
-import xml.etree.ElementTree as ET
+import difflib
+import keyword
+import math
+import shutil
+import tempfile
+import weakref
+from collections import deque
 from dataclasses import dataclass
 from os import PathLike
 from pathlib import Path
+from typing import Any, Mapping, Sequence
 
+from ..core.sampled import HELD_PREFIX, SampledBlock, sampled_block_class
+from ..errors import ParameterError
 from .check import read_model_description_xml, require_binary
-from .errors import UnsupportedFeatureError, VariableNameError
+from .errors import FMUError, NotAnFMUError, UnsupportedFeatureError, VariableNameError
 
-__all__ = ["FMUBlock", "FMUPort"]
+__all__ = ["FMUBlock", "FMUPort", "FMUSampledBlock"]
+
+_REAL_TYPES = ("Real", "Float64", "Float32")
 
 
 @dataclass(frozen=True)
 class FMUPort:
-    """One signal of the FMU interface: its FMU name, the port name in the circuit, unit and start."""
+    """One signal of the FMU interface.
+
+    Attributes
+    ----------
+    fmu_name : str
+        Variable name in the FMU.
+    port : str
+        Port name in the circuit (a Python identifier, see :class:`FMUBlock`).
+    causality : str
+        ``"input"`` or ``"output"``.
+    unit : str
+        Unit from the model description ("" when none).
+    start : float or None
+        Start value from the model description.
+    value_reference : int
+        The FMU value reference.
+    type : str
+        ``"Real"`` (FMI 2), ``"Float64"`` or ``"Float32"`` (FMI 3).
+    """
 
     fmu_name: str
     port: str
     causality: str
     unit: str
     start: float | None
+    value_reference: int = -1
+    type: str = "Real"
 
 
 def _port_name(name: str) -> str:
     return "".join(ch if ch.isalnum() else "_" for ch in name).strip("_") or "signal"
 
 
+def _suggest(name: str, known: Sequence[str]) -> str:
+    close = difflib.get_close_matches(name, list(known), n=3)
+    return f" (did you mean {', '.join(close)}?)" if close else ""
+
+
 class FMUBlock:
-    """An FMU used as a block in a circuit.
+    """A Co-Simulation FMU (FMI 2.0 or 3.0) used as a block of a circuit.
+
+    Construction reads and checks the FMU (file, platform binary, variable names); nothing is loaded
+    until a simulation starts. :meth:`component` makes the circuit component (one per place in a
+    circuit; call it again for a second instance).
 
     Parameters
     ----------
     path : str or path-like
-        The FMU (FMI 2.0 or 3.0, Co-Simulation or Model Exchange).
+        The ``.fmu`` file (or an extracted FMU folder).
     parameters : dict of str to float, optional
-        Values for FMU parameters (by FMU name).
+        Values for FMU parameters, by FMU variable name; set after instantiation, before
+        initialization, at the start of every simulation.
+    step : float, optional
+        Communication step [s], > 0. Default: the FMU's ``DefaultExperiment stepSize``; one of the
+        two is required by :meth:`component`.
+    outputs : sequence of str, optional
+        FMU outputs that become ports (default every Real output). Fewer outputs mean fewer held
+        system inputs.
+    ports : dict of str to str, optional
+        Port names for FMU variables (FMU name -> Python identifier), e.g. ``{"pi.y": "F"}``.
+        Other variables get the FMU name with every character that is not a letter or digit replaced
+        by ``_`` (``"error.u2"`` -> ``error_u2``); names that would collide with attributes of the
+        block, with each other, or start with ``held_`` get a suffix or prefix.
 
     Attributes
     ----------
     inputs, outputs : list of FMUPort
-        Become ``RealInput`` / ``RealOutput`` ports (dots in names turn into ``_``).
+        Become ``RealInput`` / ``RealOutput`` ports. Only Real (FMI 2) / Float64 and Float32 (FMI 3)
+        variables are ports; other input types keep their start values (listed in ``ignored``).
     parameters : dict of str to float
-        Parameter start values, with the overrides applied.
+        Parameter start values, with the overrides applied (the ones that are set are in
+        ``overrides``).
+    fmi_version : str
+    kinds : list of str
+        Interfaces the FMU has (``"CoSimulation"``, ``"ModelExchange"``).
+    step : float or None
+        The communication step that :meth:`component` uses.
 
     Raises
     ------
-    NotAnFMUError, PlatformError
-        The file is not an FMU, or has no binary for this platform.
+    NotAnFMUError, PlatformError, FileNotFoundError
+        The file is not an FMU, has no binary for this platform, or does not exist.
     VariableNameError
-        A parameter override that the FMU does not have.
+        A parameter, output or port-name key that the FMU does not have (close names suggested).
+    ParameterError
+        A bad step, parameter value or port name.
     """
 
-    def __init__(self, path: str | PathLike, parameters: dict[str, float] | None = None) -> None:
+    def __init__(self, path: str | PathLike, parameters: Mapping[str, float] | None = None,
+                 step: float | None = None, *, outputs: Sequence[str] | None = None,
+                 ports: Mapping[str, str] | None = None) -> None:
+        import xml.etree.ElementTree as ET
+
+        import fmpy
+
         self.path = Path(path)
-        root = ET.parse(io.BytesIO(read_model_description_xml(self.path))).getroot()
-        self.model_identifiers = require_binary(self.path)
-        self.fmi_version = root.get("fmiVersion", "")
-        fmi3 = self.fmi_version.startswith("3")
-        self.kinds = [k for k in ("CoSimulation", "ModelExchange") if root.find(k) is not None]
+        xml = read_model_description_xml(self.path)          # NotAnFMUError / FileNotFoundError
+        try:
+            ET.fromstring(xml)
+        except ET.ParseError as exc:
+            raise NotAnFMUError(f"{self.path.name}: modelDescription.xml is not valid XML ({exc})") from None
+        self.model_identifiers = require_binary(self.path)    # PlatformError
+        try:
+            md = fmpy.read_model_description(str(self.path), validate=False)
+        except Exception as exc:  # fmpy raises plain exceptions for malformed descriptions
+            raise NotAnFMUError(f"{self.path.name}: cannot read its model description ({exc})") from None
+        self._md = md
+        self.fmi_version = md.fmiVersion
+        self.model_name = md.modelName
+        self.kinds = [k for k, el in (("CoSimulation", md.coSimulation), ("ModelExchange", md.modelExchange))
+                      if el is not None]
         self.inputs: list[FMUPort] = []
         self.outputs: list[FMUPort] = []
         self.parameters: dict[str, float] = {}
-        mv = root.find("ModelVariables")
-        for el in (list(mv) if mv is not None else []):
-            if fmi3:
-                typed, kind = el, el.tag
-            else:
-                typed = next(iter(el), None)
-                kind = typed.tag if typed is not None else ""
-            if kind not in ("Real", "Float64", "Float32"):
-                continue
-            name, causality = el.get("name", ""), el.get("causality", "local")
-            start = typed.get("start") if typed is not None else None
-            unit = (typed.get("unit") if typed is not None else None) or ""
-            value = float(start) if start is not None else None
-            if causality == "input":
-                self.inputs.append(FMUPort(name, _port_name(name), causality, unit, value))
-            elif causality == "output":
-                self.outputs.append(FMUPort(name, _port_name(name), causality, unit, value))
-            elif causality == "parameter" and value is not None:
-                self.parameters[name] = value
+        self.ignored: list[str] = []
+        self._param_vars: dict[str, Any] = {}
+        real_outputs: list[Any] = []
+        real_inputs: list[Any] = []
+        for v in md.modelVariables:
+            if v.causality == "parameter" and v.type in _REAL_TYPES:
+                self._param_vars[v.name] = v
+                if v.start is not None:
+                    self.parameters[v.name] = float(v.start)
+            elif v.causality == "input" and v.type in _REAL_TYPES:
+                real_inputs.append(v)
+            elif v.causality == "input":
+                self.ignored.append(v.name)
+            elif v.causality == "output" and v.type in _REAL_TYPES:
+                real_outputs.append(v)
+        if outputs is not None:
+            names = [v.name for v in real_outputs]
+            for name in outputs:
+                if name not in names:
+                    raise VariableNameError(f"{self.path.name} has no Real output '{name}'{_suggest(name, names)}; "
+                                            f"outputs: {', '.join(names) or 'none'}")
+            keep = set(outputs)
+            real_outputs = [v for v in real_outputs if v.name in keep]
+        self.overrides: dict[str, float] = {}
         for key, value in (parameters or {}).items():
-            if key not in self.parameters:
-                import difflib
-                close = difflib.get_close_matches(key, list(self.parameters), n=3)
+            if key not in self._param_vars:
                 raise VariableNameError(f"{self.path.name} has no parameter '{key}'"
-                                        + (f" (did you mean {', '.join(close)}?)" if close else ""))
-            self.parameters[key] = float(value)
+                                        f"{_suggest(key, list(self._param_vars))}")
+            try:
+                number = float(value)
+            except (TypeError, ValueError):
+                raise ParameterError(f"{self.path.name}: parameter {key} must be a number, got {value!r}") from None
+            self.parameters[key] = number
+            self.overrides[key] = number
+        names_by_var = self._port_names([v.name for v in real_inputs + real_outputs], dict(ports or {}))
+        for v in real_inputs:
+            self.inputs.append(self._port(v, "input", names_by_var[v.name]))
+        for v in real_outputs:
+            self.outputs.append(self._port(v, "output", names_by_var[v.name]))
+        default_step = getattr(md.defaultExperiment, "stepSize", None) if md.defaultExperiment else None
+        chosen = step if step is not None else (float(default_step) if default_step else None)
+        if chosen is not None and not (isinstance(chosen, (int, float)) and math.isfinite(chosen) and chosen > 0):
+            raise ParameterError(f"FMUBlock({self.path.name}): step must be a finite number > 0, got {chosen!r}")
+        self.step: float | None = float(chosen) if chosen is not None else None
+        self._class: type | None = None
+        self._unzipped: Path | None = None
+
+    # -- interface ---------------------------------------------------------------------------
+    @staticmethod
+    def _port(v: Any, causality: str, port: str) -> FMUPort:
+        return FMUPort(v.name, port, causality, v.unit or "",
+                       float(v.start) if v.start is not None else None, int(v.valueReference), v.type)
+
+    def _port_names(self, variables: list[str], given: dict[str, str]) -> dict[str, str]:
+        for key, name in given.items():
+            if key not in variables:
+                raise VariableNameError(f"ports: {self.path.name} has no Real input or output '{key}'"
+                                        f"{_suggest(key, variables)}")
+            if not (isinstance(name, str) and name.isidentifier() and not keyword.iskeyword(name)
+                    and not name.startswith("_")):
+                raise ParameterError(f"ports: port name {name!r} for '{key}' must be a Python identifier "
+                                     "not starting with '_'")
+        reserved = set(dir(FMUSampledBlock)) | {"block", "messages", "step"}
+        taken: set[str] = set()
+        out: dict[str, str] = {}
+        for var in variables:
+            if var in given:
+                name = given[var]
+                if name in reserved or name in taken or name.startswith(HELD_PREFIX):
+                    raise ParameterError(f"ports: port name '{name}' for '{var}' is already used or reserved")
+            else:
+                name = _port_name(var)
+                if name[0].isdigit():
+                    name = "v_" + name
+                if name.startswith(HELD_PREFIX):
+                    name = "fmu_" + name
+                if name in reserved or keyword.iskeyword(name):
+                    name += "_"
+                base, k = name, 2
+                while name in taken or name in given.values():
+                    name, k = f"{base}_{k}", k + 1
+            taken.add(name)
+            out[var] = name
+        return out
+
+    def port_of(self, fmu_name: str) -> str:
+        """The port name of the FMU variable ``fmu_name``."""
+        for p in self.inputs + self.outputs:
+            if p.fmu_name == fmu_name:
+                return p.port
+        raise VariableNameError(f"{self.path.name}: '{fmu_name}' is not a port of this block"
+                                f"{_suggest(fmu_name, [p.fmu_name for p in self.inputs + self.outputs])}")
 
     def __repr__(self) -> str:
         return (f"<FMUBlock {self.path.name} (FMI {self.fmi_version}): {len(self.inputs)} inputs, "
-                f"{len(self.outputs)} outputs>")
+                f"{len(self.outputs)} outputs, step {self.step}>")
 
-    def component(self):
-        """The block as a circuit component.
+    # -- the circuit component ---------------------------------------------------------------
+    def component(self, interface: str = "CoSimulation") -> "FMUSampledBlock":
+        """A new circuit component running this FMU (add it with ``circuit.add(name, ...)``).
+
+        Parameters
+        ----------
+        interface : {"CoSimulation", "ModelExchange"}
+            Only Co-Simulation is supported.
+
+        Returns
+        -------
+        FMUSampledBlock
+            A :class:`hydronet.core.SampledBlock` with one ``RealInput`` per FMU input and one
+            ``RealOutput`` per FMU output (names in ``inputs`` / ``outputs``).
 
         Raises
         ------
         UnsupportedFeatureError
-            Always, for now: the engine compiles circuits into pure CasADi SX expressions, and an FMU
-            is a black box (a C library with its own state and, for CS, its own integrator).
+            Model Exchange (asked for, or the only interface of the FMU): the engine compiles a
+            circuit into CasADi SX expressions and cannot call an external function (the FMU's
+            ``fmi2GetDerivatives``) inside the circuit's equations.
+        FMUError
+            No communication step (neither ``step=`` nor a DefaultExperiment stepSize).
         """
-        raise UnsupportedFeatureError(
-            f"FMUBlock({self.path.name}): the engine cannot embed an FMU yet. It needs either "
-            "(a) Model Exchange: a component kind whose equations are an external function "
-            "(CasADi Callback or ca.external, i.e. MX instead of SX) with its own state vector "
-            "appended to x, derivatives from fmi2GetDerivatives and a Jacobian from "
-            "fmi2GetDirectionalDerivative; or (b) Co-Simulation: a sampled block, i.e. solver support "
-            "for a fixed communication step at which the circuit is stopped, inputs are handed to "
-            "doStep and the outputs held constant until the next step.")
+        if interface not in ("CoSimulation", "ModelExchange"):
+            raise ParameterError(f"interface must be 'CoSimulation' or 'ModelExchange', got {interface!r}")
+        if interface == "ModelExchange" or "CoSimulation" not in self.kinds:
+            raise UnsupportedFeatureError(
+                f"FMUBlock({self.path.name}): Model Exchange cannot be integrated with the circuit: the engine "
+                "compiles the circuit's equations into CasADi SX expressions, and a Model Exchange FMU would "
+                "be an external function (fmi2GetDerivatives, with its states appended to the circuit's) "
+                "inside them, which needs MX / CasADi Callback support in the engine. "
+                + ("Use its Co-Simulation interface instead." if "CoSimulation" in self.kinds else
+                   "This FMU has no Co-Simulation interface; export it with CoSimulation."))
+        if self.step is None:
+            raise FMUError(f"FMUBlock({self.path.name}): no communication step: pass step= (the FMU has no "
+                           "DefaultExperiment stepSize)")
+        if self._class is None:
+            ident = "".join(ch if ch.isalnum() else "_" for ch in self.model_name) or "fmu"
+            self._class = sampled_block_class(
+                f"FMU_{ident}", [(p.port, p.unit) for p in self.inputs], [(p.port, p.unit) for p in self.outputs],
+                base=FMUSampledBlock)
+            self._class.__doc__ = (f"FMU {self.path.name} (FMI {self.fmi_version}, Co-Simulation) as a sampled "
+                                   f"block: inputs {[p.port for p in self.inputs]}, outputs "
+                                   f"{[p.port for p in self.outputs]}.")
+        return self._class(self)
+
+    # -- runtime support ---------------------------------------------------------------------
+    def _unzip_directory(self) -> Path:
+        """The extracted FMU (extracted once, removed with this object)."""
+        if self.path.is_dir():
+            return self.path
+        if self._unzipped is None or not self._unzipped.is_dir():
+            import fmpy
+            tmp = Path(tempfile.mkdtemp(prefix="hn_fmublock_"))
+            fmpy.extract(str(self.path), str(tmp))
+            weakref.finalize(self, shutil.rmtree, str(tmp), True)
+            self._unzipped = tmp
+        return self._unzipped
+
+
+class FMUSampledBlock(SampledBlock):
+    """The circuit component of an :class:`FMUBlock` (made by :meth:`FMUBlock.component`).
+
+    Attributes
+    ----------
+    block : FMUBlock
+        The FMU interface.
+    step : float
+        Communication step [s].
+    messages : collections.deque of str
+        The FMU's last log messages (warnings and errors).
+    """
+
+    partial = True
+
+    def __init__(self, block: FMUBlock) -> None:
+        super().__init__()
+        self.block = block
+        self.step = float(block.step)
+        self.messages: deque[str] = deque(maxlen=20)
+        self._fmu: Any = None
+        self._initialized = False
+        self._callbacks: Any = None
+        self._logger: Any = None
+        self._fmi3 = block.fmi_version.startswith("3")
+        self._inputs = [(p.port, p.value_reference, p.type) for p in block.inputs]
+        self._outputs = [(p.port, p.value_reference, p.type) for p in block.outputs]
+
+    # -- helpers -------------------------------------------------------------------------------
+    def _where(self) -> str:
+        return f"{self._path or type(self).__name__} ({self.block.path.name})"
+
+    def _fail(self, what: str, exc: BaseException, t: float | None = None) -> FMUError:
+        at = f" at t = {t:.6g} s" if t is not None else ""
+        last = next((m for m in reversed(self.messages) if m.startswith(("[error]", "[fatal]"))), None)
+        reason = str(exc).strip().rstrip(".") or type(exc).__name__
+        return FMUError(f"{self._where()}: {what} failed{at}: {reason}" + (f"; FMU says: {last}" if last else ""))
+
+    def _log(self, status: int, category: bytes | None, message: bytes | None) -> None:
+        label = ["ok", "warning", "discard", "error", "fatal", "pending"][status] if 0 <= status < 6 else str(status)
+        if status >= 1:
+            text = message.decode("utf-8", "replace") if message else ""
+            self.messages.append(f"[{label}] {text}")
+
+    def _set(self, items: list[tuple[str, int, str]], values: list[float]) -> None:
+        if not items:
+            return
+        fmu = self._fmu
+        if not self._fmi3:
+            fmu.setReal([vr for _, vr, _ in items], values)
+            return
+        for typ, setter in (("Float64", fmu.setFloat64), ("Float32", fmu.setFloat32)):
+            sel = [(vr, val) for (_, vr, t), val in zip(items, values) if t == typ]
+            if sel:
+                setter([vr for vr, _ in sel], [val for _, val in sel])
+
+    def _get(self, items: list[tuple[str, int, str]]) -> list[float]:
+        if not items:
+            return []
+        fmu = self._fmu
+        if not self._fmi3:
+            return list(fmu.getReal([vr for _, vr, _ in items]))
+        out: dict[int, float] = {}
+        for typ, getter in (("Float64", fmu.getFloat64), ("Float32", fmu.getFloat32)):
+            vrs = [vr for _, vr, t in items if t == typ]
+            if vrs:
+                out.update(zip(vrs, getter(vrs)))
+        return [float(out[vr]) for _, vr, _ in items]
+
+    # -- SampledBlock hooks ----------------------------------------------------------------------
+    def begin(self, t0: float) -> None:
+        """Load and instantiate the FMU, set the parameters, run its initialization at ``t0``."""
+        from fmpy.fmi2 import FMU2Slave
+        from fmpy.fmi3 import FMU3Slave
+        if self._fmu is not None:
+            self.end()
+        md = self.block._md
+        ident = md.coSimulation.modelIdentifier
+        unzipdir = str(self.block._unzip_directory())
+        name = self._path or ident
+        self.messages.clear()
+        try:
+            if self._fmi3:
+                self._fmu = FMU3Slave(guid=md.guid, unzipDirectory=unzipdir, modelIdentifier=ident, instanceName=name)
+                self._fmu.instantiate(logMessage=lambda env, status, cat, msg: self._log(status, cat, msg))
+            else:
+                from fmpy import calloc, free
+                from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
+                                       fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+                cb = fmi2CallbackFunctions()
+                self._logger = fmi2CallbackLoggerTYPE(lambda env, inst, status, cat, msg: self._log(status, cat, msg))
+                cb.logger = self._logger
+                cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+                cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+                try:   # fmpy's proxy expands the printf-style arguments of FMI 2 log messages
+                    from ctypes import byref
+
+                    from fmpy.logging import addLoggerProxy
+                    addLoggerProxy(byref(cb))
+                except Exception:  # pragma: no cover - messages stay unformatted
+                    pass
+                self._callbacks = cb
+                self._fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzipdir, modelIdentifier=ident, instanceName=name)
+                self._fmu.instantiate(callbacks=cb)
+        except Exception as exc:
+            self._fmu = None
+            raise self._fail("loading and instantiating the FMU", exc) from None
+        try:
+            names = list(self.block.overrides)
+            if names:
+                vars_ = [self.block._param_vars[n] for n in names]
+                self._set([(n, int(v.valueReference), v.type) for n, v in zip(names, vars_)],
+                          [self.block.overrides[n] for n in names])
+            if self._fmi3:
+                self._fmu.enterInitializationMode(startTime=t0)
+            else:
+                self._fmu.setupExperiment(startTime=t0)
+                self._fmu.enterInitializationMode()
+            self._fmu.exitInitializationMode()
+            self._initialized = True
+        except Exception as exc:
+            err = self._fail("initialization", exc, t0)
+            self.end()
+            raise err from None
+
+    def exchange(self, t: float, inputs: dict[str, float]) -> dict[str, float]:
+        """Set the FMU inputs to the circuit's values at ``t`` and return its outputs at ``t``."""
+        try:
+            self._set(self._inputs, [float(inputs[n]) for n, _, _ in self._inputs])
+            values = self._get(self._outputs)
+        except Exception as exc:
+            raise self._fail("exchanging inputs and outputs", exc, t) from None
+        for (name, _, _), value in zip(self._outputs, values):
+            if not math.isfinite(value):
+                raise FMUError(f"{self._where()}: output {name} is {value} at t = {t:.6g} s")
+        return {n: v for (n, _, _), v in zip(self._outputs, values)}
+
+    def advance(self, t: float, h: float) -> None:
+        """``doStep(t, h)``; a failed or discarded step raises :class:`FMUError`."""
+        try:
+            result = self._fmu.doStep(currentCommunicationPoint=t, communicationStepSize=h)
+        except Exception as exc:
+            raise self._fail(f"doStep({t:.6g}, {h:.3g})", exc, t) from None
+        if self._fmi3 and result is not None and result[1]:
+            raise FMUError(f"{self._where()}: the FMU asked to terminate the simulation at t = {result[3]:.6g} s")
+
+    def end(self) -> None:
+        """Terminate and free the FMU instance (safe to call twice and after a failure)."""
+        fmu, self._fmu = self._fmu, None
+        if fmu is None:
+            return
+        try:
+            if self._initialized:
+                fmu.terminate()
+        except Exception:
+            pass  # an instance in the error state may refuse terminate; free it anyway
+        finally:
+            self._initialized = False
+            try:
+                fmu.freeInstance()
+            except Exception:
+                pass

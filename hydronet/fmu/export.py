@@ -11,6 +11,7 @@ from typing import Any, Sequence
 from .build import compile_shared_library, platform_folder
 from .codegen import generate_sources
 from .description import build_description_xml, model_description_xml
+from .errors import UnsupportedFeatureError
 from .model import build_export_model, resolve_system
 from .structure import dependencies
 
@@ -98,6 +99,10 @@ def export(system_or_circuit: Any, path: str | PathLike, *, fmi_version: str = "
     if not rtol > 0:
         raise ValueError(f"rtol must be > 0, got {rtol!r}")
     system = resolve_system(system_or_circuit)
+    for block in getattr(system, "sampled_blocks", []):
+        raise UnsupportedFeatureError(f"{block}: a co-simulated block (SampledBlock) cannot be exported; its outputs "
+                                      "are computed outside the equations. Export the circuit without it, or "
+                                      "replace it by native hydronet components")
     model = build_export_model(system, outputs=outputs, model_name=model_name)
     deps = dependencies(model)
     sources = generate_sources(model, fmi_version=fmi_version, kinds=kinds, rtol=rtol)

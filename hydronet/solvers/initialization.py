@@ -78,6 +78,9 @@ def steady_state(system: System, *, params: dict[str, float] | None = None, star
     InitializationError
         No steady state found from the guess; names the states whose equations stay unbalanced.
     """
+    refuse = getattr(system, "refuse_sampled_blocks", None)
+    if refuse is not None:
+        refuse("a steady state")
     prob, F, J = _steady_functions(system)
     p = system.param_vector(params)
     u = system.input_vector(inputs)

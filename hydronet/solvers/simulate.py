@@ -129,7 +129,9 @@ def simulate(system: System, t_end: float, *, solver: str = "cvodes", rtol: floa
     xs0 = x0 / prob.xn
     zs0 = prob.solve_z(t_start, xs0, p, u, z0 / prob.zn)
 
-    if solver in ("cvodes", "idas"):
+    if system.nx == 0:
+        backend = _Stateless(system)       # nothing to integrate: outputs are functions of t and u
+    elif solver in ("cvodes", "idas"):
         backend = CasadiBackend(prob, solver, rtol, atol, max_step)
     else:
         backend = ScipyBackend(prob, solver, rtol, atol, max_step, events)
@@ -195,6 +197,19 @@ def simulate(system: System, t_end: float, *, solver: str = "cvodes", rtol: floa
     found = getattr(backend, "found", [])
     return Result(t, list(system.outputs), values, dict(system.units), list(system.states), solver, stats,
                   found, dict(zip(system.parameters, p)), system.name)
+
+
+class _Stateless:
+    """Backend of a system without states (signal-only circuits, a block fed by sources)."""
+
+    has_z = False
+
+    def __init__(self, system: System) -> None:
+        self.nz = system.nz
+        self.stats: dict[str, float] = {}
+
+    def run(self, ta, tb, t_out, xs0, zs0, p, u):
+        return np.zeros((len(t_out), 0)), np.zeros((len(t_out), self.nz))
 
 
 class _SampledBlocks:
