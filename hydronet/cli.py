@@ -7,7 +7,7 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
-from typing import Callable, Sequence
+from typing import Any, Callable, Sequence
 
 __all__ = ["main"]
 
@@ -34,9 +34,56 @@ def _assignments(items: Sequence[str] | None, what: str) -> dict[str, float]:
     return out
 
 
-def _system(name: str):
+def parse_value(text: str) -> Any:
+    """Value of a ``key=value`` option: ``true/false/yes/no/on/off`` -> bool, a number -> float, else text."""
+    low = text.strip().lower()
+    if low in ("true", "yes", "on"):
+        return True
+    if low in ("false", "no", "off"):
+        return False
+    try:
+        return float(text)
+    except ValueError:
+        return text.strip()
+
+
+def parse_options(items: Sequence[str] | None, flag: str = "--option") -> dict[str, Any]:
+    """``key=value`` items (circuit settings such as ``geometry=circular``) as a dict."""
+    out: dict[str, Any] = {}
+    for item in items or []:
+        if "=" not in item:
+            raise ValueError(f"{flag} '{item}' must look like key=value")
+        key, text = (part.strip() for part in item.split("=", 1))
+        if not key:
+            raise ValueError(f"{flag} '{item}' has an empty key")
+        if key in out:
+            raise ValueError(f"{flag} '{key}' is given twice")
+        out[key] = parse_value(text)
+    return out
+
+
+def build_circuit(name: str, options: dict[str, Any] | None = None):
+    """The registered circuit ``name`` built with the factory settings ``options``."""
     import hydronet as hn
-    circuit = hn.circuits.get(name)
+    options = options or {}
+    if name not in hn.circuits.names():
+        hn.circuits.get(name)          # raises the registry's one-line error with suggestions
+    try:
+        return hn.circuits.get(name, **options)
+    except TypeError as exc:           # a factory keyword that does not exist
+        raise ValueError(f"circuit {name} does not take the options {', '.join(options)}: {exc}") from None
+
+
+def register(add_parsers: Callable, commands: dict[str, Callable[[argparse.Namespace], int]]) -> None:
+    """Add sub-commands from another package (``hydronet.analysis.cli``, ``hydronet.fmu.cli``)."""
+    if add_parsers not in _EXTRA_PARSERS:
+        _EXTRA_PARSERS.append(add_parsers)
+    _COMMANDS.update(commands)
+
+
+def _system(args: argparse.Namespace):
+    import hydronet as hn
+    circuit = build_circuit(args.circuit, parse_options(getattr(args, "option", None)))
     return circuit, hn.compile(circuit)
 
 
@@ -50,7 +97,7 @@ def _list(args: argparse.Namespace) -> int:
 
 @command("report")
 def _report(args: argparse.Namespace) -> int:
-    _, system = _system(args.circuit)
+    _, system = _system(args)
     print(system.report)
     return 0
 
@@ -58,7 +105,7 @@ def _report(args: argparse.Namespace) -> int:
 @command("simulate")
 def _simulate(args: argparse.Namespace) -> int:
     import hydronet as hn
-    circuit, system = _system(args.circuit)
+    circuit, system = _system(args)
     meta = circuit.metadata
     t_end = args.t_end if args.t_end is not None else meta.get("t_end", 1.0)
     res = hn.simulate(system, t_end, solver=args.solver or meta.get("solver", "cvodes"),
@@ -83,7 +130,7 @@ def _simulate(args: argparse.Namespace) -> int:
 @command("steady")
 def _steady(args: argparse.Namespace) -> int:
     import hydronet as hn
-    _, system = _system(args.circuit)
+    _, system = _system(args)
     op = hn.steady_state(system, params=_assignments(args.set, "--set"))
     for i, s in enumerate(system.states):
         print(f"{s:40s} {op.x[i]: .8g} [{system.units.get(s, '')}]")
@@ -101,8 +148,10 @@ def _parser() -> argparse.ArgumentParser:
     sub.add_parser("list", help="registered circuits")
     rp = sub.add_parser("report", help="structure of a circuit's equations")
     rp.add_argument("circuit")
+    rp.add_argument("--option", action="append", metavar="KEY=VALUE", help="a setting of the circuit (repeatable)")
     sp = sub.add_parser("simulate", help="simulate a circuit's default scenario")
     sp.add_argument("circuit")
+    sp.add_argument("--option", action="append", metavar="KEY=VALUE", help="a setting of the circuit (repeatable)")
     sp.add_argument("--t-end", type=float, default=None, help="end time [s]")
     sp.add_argument("--set", action="append", metavar="PATH=VALUE", help="parameter override (repeatable)")
     sp.add_argument("--start", action="append", metavar="PATH=VALUE", help="start value override")
@@ -116,6 +165,7 @@ def _parser() -> argparse.ArgumentParser:
     sp.add_argument("--plot", type=Path, default=None, help="write a plot (PNG)")
     st = sub.add_parser("steady", help="steady-state operating point")
     st.add_argument("circuit")
+    st.add_argument("--option", action="append", metavar="KEY=VALUE", help="a setting of the circuit (repeatable)")
     st.add_argument("--set", action="append", metavar="PATH=VALUE")
     st.add_argument("--output", action="append", metavar="PATH")
     for extra in _EXTRA_PARSERS:

@@ -4,7 +4,7 @@ from __future__ import annotations
 import pytest
 
 import hydronet as hn
-from hydronet.components import Fixed, Mass, Orifice, Tank, Volume, ConstantForce
+from hydronet.components import ConstantForce, Mass, Orifice, Tank, Volume
 from hydronet.errors import InitializationError, ParameterError, SolverError
 
 
@@ -53,7 +53,7 @@ def test_solver_failure_carries_time_and_state():
 
 def test_unknown_solver_and_bad_times():
     c = hn.Circuit("x")
-    v = c.add("v", Volume())
+    c.add("v", Volume())
     system = hn.compile(c)
     with pytest.raises(ParameterError, match="did you mean: cvodes"):
         hn.simulate(system, 1.0, solver="cvode")

@@ -19,15 +19,14 @@ from __future__ import annotations
 
 import argparse
 import math
-import sys
 from pathlib import Path
-from typing import Any, Callable, Sequence
+from typing import Any, Callable
 
 import numpy as np
 
-from ..cli import _assignments
+from ..cli import _assignments, build_circuit, parse_options, register
 
-__all__ = ["parse_option", "parse_range"]
+__all__ = ["parse_range"]
 
 #: sweeps with at least this many grid points show a progress bar on stderr
 PROGRESS_POINTS = 50
@@ -35,24 +34,6 @@ PROGRESS_POINTS = 50
 
 # --------------------------------------------------------------------------------------------
 # argument parsing helpers
-
-
-def parse_option(item: str) -> tuple[str, Any]:
-    """``key=value`` of ``--option``: ``true/false/yes/no`` -> bool, a number -> float, else str."""
-    if "=" not in item:
-        raise ValueError(f"--option '{item}' must look like key=value")
-    key, value = (s.strip() for s in item.split("=", 1))
-    if not key:
-        raise ValueError(f"--option '{item}' has no key")
-    low = value.lower()
-    if low in ("true", "yes", "on"):
-        return key, True
-    if low in ("false", "no", "off"):
-        return key, False
-    try:
-        return key, float(value)
-    except ValueError:
-        return key, value
 
 
 def parse_range(item: str) -> tuple[str, np.ndarray]:
@@ -80,18 +61,10 @@ def parse_range(item: str) -> tuple[str, np.ndarray]:
     return path, np.linspace(start, stop, n)
 
 
-def _options(items: Sequence[str] | None) -> dict[str, Any]:
-    return dict(parse_option(i) for i in items or [])
-
-
 def _build(args: argparse.Namespace):
     """Circuit (with ``--option``) and its compiled system."""
     import hydronet as hn
-    opts = _options(args.option)
-    try:
-        circuit = hn.circuits.get(args.circuit, **opts)
-    except TypeError as exc:      # a factory that does not take an option
-        raise ValueError(f"circuit '{args.circuit}' does not take these options ({', '.join(opts)}): {exc}") from None
+    circuit = build_circuit(args.circuit, parse_options(args.option))
     return circuit, hn.compile(circuit)
 
 
@@ -122,7 +95,7 @@ _COMMANDS: dict[str, Callable[[argparse.Namespace], int]] = {}
 
 
 def command(name: str):
-    """Collect a sub-command here; :func:`_register` hands it to the CLI module(s)."""
+    """Collect a sub-command here; :func:`hydronet.cli.register` adds them to the CLI."""
     def deco(fn):
         _COMMANDS[name] = fn
         return fn
@@ -321,25 +294,4 @@ def _add_parsers(sub: Any) -> None:
     bp.add_argument("--csv", type=Path, default=None, help="write the response as CSV")
 
 
-def _register(module: Any) -> None:
-    if getattr(module, "_analysis_cli_registered", False):
-        return
-    module._EXTRA_PARSERS.append(_add_parsers)
-    for name, fn in _COMMANDS.items():
-        module.command(name)(fn)
-    module._analysis_cli_registered = True
-
-
-def _cli_modules() -> list[Any]:
-    """``hydronet.cli`` and, under ``python -m hydronet.cli``, its ``__main__`` copy."""
-    import importlib
-    mods = [importlib.import_module("hydronet.cli")]
-    main = sys.modules.get("__main__")
-    spec = getattr(main, "__spec__", None)
-    if main is not None and spec is not None and spec.name == "hydronet.cli" and main is not mods[0]:
-        mods.append(main)
-    return mods
-
-
-for _module in _cli_modules():
-    _register(_module)
+register(_add_parsers, _COMMANDS)

@@ -17,6 +17,8 @@ import sys
 from pathlib import Path
 from typing import Any, Sequence
 
+from ..cli import build_circuit, parse_value, register
+
 __all__ = ["EXPORT_OPTIONS", "parse_options"]
 
 #: ``--option`` keys that go to :func:`hydronet.fmu.export` (value type)
@@ -24,18 +26,6 @@ EXPORT_OPTIONS = {"kinds": list, "outputs": list, "model_name": str, "rtol": flo
                   "description": str}
 _KIND_ALIASES = {"me": "ModelExchange", "modelexchange": "ModelExchange", "cs": "CoSimulation",
                  "cosimulation": "CoSimulation"}
-
-
-def _value(text: str) -> Any:
-    low = text.strip().lower()
-    if low in ("true", "yes", "on"):
-        return True
-    if low in ("false", "no", "off"):
-        return False
-    try:
-        return float(text)
-    except ValueError:
-        return text.strip()
 
 
 def parse_options(items: Sequence[str] | None) -> tuple[dict[str, Any], dict[str, Any]]:
@@ -58,7 +48,7 @@ def parse_options(items: Sequence[str] | None) -> tuple[dict[str, Any], dict[str
             raise ValueError(f"--option '{key}' is given twice")
         kind = EXPORT_OPTIONS.get(key)
         if kind is None:
-            circuit[key] = _value(text)
+            circuit[key] = parse_value(text)
         elif kind is list:
             parts = [p.strip() for p in text.split(",") if p.strip()]
             if not parts:
@@ -76,21 +66,11 @@ def parse_options(items: Sequence[str] | None) -> tuple[dict[str, Any], dict[str
     return export, circuit
 
 
-def _circuit(name: str, settings: dict[str, Any]):
-    import hydronet as hn
-    if name not in hn.circuits.names():
-        hn.circuits.get(name)          # raises the registry's one-line error with suggestions
-    try:
-        return hn.circuits.get(name, **settings)
-    except TypeError as exc:           # a factory keyword that does not exist
-        raise ValueError(f"circuit {name}: {exc}") from None
-
-
 def _export(args: argparse.Namespace) -> int:
     import hydronet as hn
     from . import export, last_export_info
     options, settings = parse_options(args.option)
-    circuit = _circuit(args.circuit, settings)
+    circuit = build_circuit(args.circuit, settings)
     system = hn.compile(circuit)
     out = Path(args.output)
     if out.suffix.lower() != ".fmu":
@@ -114,7 +94,7 @@ def _compare(args: argparse.Namespace) -> int:
     fmu = Path(args.fmu)
     if not fmu.exists():
         raise FileNotFoundError(f"{fmu}: no such file")
-    circuit = _circuit(args.circuit, settings)
+    circuit = build_circuit(args.circuit, settings)
     t_end = args.t_end if args.t_end is not None else float(circuit.metadata.get("t_end", 1.0))
     res = compare(circuit, fmu, t_end=t_end, rtol=args.rtol, plot=args.plot, fmi_type=args.fmi_type,
                   n_points=args.n_points, step_size=args.step_size)
@@ -151,25 +131,4 @@ def _add_parsers(sub: argparse._SubParsersAction) -> None:
     cp.add_argument("--option", action="append", metavar="KEY=VALUE", help="a setting of the circuit (repeatable)")
 
 
-def _register(module: Any) -> None:
-    if getattr(module, "_fmu_cli_registered", False):
-        return
-    module._EXTRA_PARSERS.append(_add_parsers)
-    module.command("export-fmu")(_export)
-    module.command("compare")(_compare)
-    module._fmu_cli_registered = True
-
-
-def _cli_modules() -> list[Any]:
-    """``hydronet.cli`` and, under ``python -m hydronet.cli``, the ``__main__`` copy of it."""
-    import importlib
-    mods = [importlib.import_module("hydronet.cli")]
-    main = sys.modules.get("__main__")
-    spec = getattr(main, "__spec__", None)
-    if main is not None and spec is not None and spec.name == "hydronet.cli" and main is not mods[0]:
-        mods.append(main)
-    return mods
-
-
-for _module in _cli_modules():
-    _register(_module)
+register(_add_parsers, {"export-fmu": _export, "compare": _compare})
