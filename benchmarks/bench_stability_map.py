@@ -1,11 +1,9 @@
-"""Benchmark: a 50 x 50 stability map of a stiff pressure reducing valve.
+"""Benchmark: a 50 x 50 stability map of the pressure control valve.
 
-Circuit (``hydronet.analysis.examples.pressure_valve_circuit``): a spool mass-spring-damper
-pushed open by a preload force and closed by the controlled pressure on a feedback area; its
-edge meters supply flow through an orifice-like control edge into a consumer volume that drains
-through a load orifice. 3 states, eigenvalues from ~1e2 to ~1e4 1/s (stiff).
-
-Map axes: supply pressure (followed by continuation) x spool damping.
+Default circuit: the registered ``pressure_control_valve`` (thesis chapter 3; circular notches,
+ideal edges, solenoid force 70 N, spool damping 10 N s/m), 3 states, stiff. Map axes: supply pressure 15..50 bar (followed
+by continuation) x load orifice area 1e-8..3e-7 m^2. ``--circuit example`` maps the smaller
+``hydronet.analysis.examples.pressure_valve_circuit`` over supply pressure x spool damping instead.
 
 Prints: the cost of one operating point plus eigenvalues, the map's wall time with the serial
 in-process loop, 1 and 2 worker processes (spawned pool, start-up included), and per grid point.
@@ -25,12 +23,12 @@ from hydronet import analysis as an
 from hydronet.analysis.examples import pressure_valve_circuit
 
 
-def _time_point(system, n: int = 200) -> tuple[float, float, float]:
+def _time_point(system, base: dict, n: int = 200) -> tuple[float, float, float]:
     """Seconds per operating point (warm-started), per linearization + eigenvalues, per cold solve."""
-    op = hn.steady_state(system)
+    op = hn.steady_state(system, params=base)
     t0 = time.perf_counter()
     for k in range(n):
-        hn.steady_state(system, params={"supply.p": 50e5 + 1e3 * k}, guess=op)
+        hn.steady_state(system, params={**base, "supply.p": 30e5 + 1e3 * k}, guess=op)
     t_ss = (time.perf_counter() - t0) / n
     t0 = time.perf_counter()
     for _ in range(n):
@@ -38,7 +36,7 @@ def _time_point(system, n: int = 200) -> tuple[float, float, float]:
     t_eig = (time.perf_counter() - t0) / n
     t0 = time.perf_counter()
     for k in range(n // 4):
-        hn.steady_state(system, params={"supply.p": 50e5 + 1e3 * k})
+        hn.steady_state(system, params={**base, "supply.p": 30e5 + 1e3 * k})
     t_cold = (time.perf_counter() - t0) / (n // 4)
     return t_ss, t_eig, t_cold
 
@@ -49,19 +47,24 @@ def main() -> None:
     ap.add_argument("--workers", type=int, nargs="*", default=[1, 2], help="pool sizes to time (default 1 2)")
     ap.add_argument("--no-serial", action="store_true", help="skip the in-process run")
     ap.add_argument("--plot", default=None, help="save the map's figure here")
+    ap.add_argument("--circuit", choices=["pcv", "example"], default="pcv")
     args = ap.parse_args()
 
-    system = hn.compile(pressure_valve_circuit())
-    t_ss, t_eig, t_cold = _time_point(system)
-    ps = np.linspace(25e5, 150e5, args.n)
-    d = np.linspace(1.0, 80.0, args.n)
-    axes = ({"supply.p": ps}, {"damper.d": d})
+    if args.circuit == "pcv":
+        system = hn.compile(hn.circuits.get("pressure_control_valve", geometry="circular", leakage=False))
+        base = {"solenoid.offset": 70.0, "valve.d": 10.0}
+        axes = ({"supply.p": np.linspace(15e5, 50e5, args.n)}, {"load.A": np.geomspace(1e-8, 3e-7, args.n)})
+    else:
+        system = hn.compile(pressure_valve_circuit())
+        base = {}
+        axes = ({"supply.p": np.linspace(25e5, 150e5, args.n)}, {"damper.d": np.linspace(1.0, 80.0, args.n)})
+    t_ss, t_eig, t_cold = _time_point(system, base)
 
     rows = []
     ref = None
     runs = ([0] if not args.no_serial else []) + list(args.workers)
     for w in runs:
-        m = an.stability_map(system, *axes, workers=w)
+        m = an.stability_map(system, *axes, params=base, workers=w)
         if ref is None:
             ref = m
         same = np.array_equal(m.max_real, ref.max_real, equal_nan=True)
