@@ -172,3 +172,18 @@ def test_fmu_block_interface(fmus, tmp_path):
         FMUBlock(paths["2.0"], parameters={"vol1.VV": 1.0})
     with pytest.raises(UnsupportedFeatureError, match="external function"):
         block.component(interface="ModelExchange")
+
+
+def test_breakpoint_parameters_are_exported_as_constants(tmp_path):
+    """The event times are baked into the C code: the parameters that move them are not settable."""
+    import xml.etree.ElementTree as ET
+    import zipfile
+
+    import hydronet as hn
+    from hydronet.fmu import export
+    path = export(hn.circuits.get("pressure_control_valve"), tmp_path / "pcv.fmu")
+    root = ET.fromstring(zipfile.ZipFile(path).read("modelDescription.xml"))
+    by_name = {v.get("name"): v for v in root.iter("ScalarVariable")}
+    assert by_name["solenoid.t0"].get("variability") == "constant"
+    assert by_name["solenoid.t0"].get("causality") == "local"
+    assert by_name["solenoid.height"].get("variability") == "tunable"   # the step size moves no event

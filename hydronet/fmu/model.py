@@ -289,8 +289,12 @@ def build_export_model(system: Any, *, outputs: Sequence[str] | None = None, mod
                                         None, _der_unit(units.get(path, "")), f"time derivative of {path}",
                                         derivative_of=i))
         vr += 1
+    frozen = breakpoint_parameters(system, p0)
     for i, path in enumerate(params):
-        variables.append(ScalarVariable(path, vr, "parameter", i, "parameter", "tunable", "exact", float(p0[i]),
+        # parameters that move an input breakpoint are constants: the event times are baked into
+        # the C code, so changing them in the importer would silently desynchronize the events
+        causality, variability = ("local", "constant") if i in frozen else ("parameter", "tunable")
+        variables.append(ScalarVariable(path, vr, "parameter", i, causality, variability, "exact", float(p0[i]),
                                         units.get(path, ""), descr.get(path, "")))
         vr += 1
     for i, path in enumerate(inputs):
@@ -314,6 +318,29 @@ def build_export_model(system: Any, *, outputs: Sequence[str] | None = None, mod
     return ExportModel(system=system, model_name=name, identifier=model_identifier(name), variables=variables,
                        y_paths=y_paths, y_rows=y_rows, outputs=[p for p in states + y_paths if p in chosen_set],
                        breakpoints=sorted(b for b in bps if np.isfinite(b)), naming=naming)
+
+
+def breakpoint_parameters(system: Any, p0: np.ndarray) -> set[int]:
+    """Indices of the parameters whose value moves a breakpoint (found by perturbing each one)."""
+    if not hasattr(system, "breakpoints"):
+        return set()
+    try:
+        base = [float(b) for b in system.breakpoints(p0)]
+    except Exception:  # noqa: BLE001 - a stand-in without breakpoints support
+        return set()
+    if not base:
+        return set()
+    out = set()
+    for i in range(len(p0)):
+        p = np.array(p0, dtype=float)
+        p[i] = p[i] * (1 + 1e-3) + 1e-6
+        try:
+            moved = [float(b) for b in system.breakpoints(p)] != base
+        except Exception:  # noqa: BLE001 - a value a component's breakpoints() cannot take
+            moved = True
+        if moved:
+            out.add(i)
+    return out
 
 
 def _der_unit(unit: str) -> str:
