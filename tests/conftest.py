@@ -1,6 +1,8 @@
 """Shared builders for the engine tests."""
 from __future__ import annotations
 
+import os
+
 import pytest
 
 import hydronet as hn
@@ -34,3 +36,17 @@ def orifice_drain():
     c.connect(vol.port, ori.a)
     c.connect(ori.b, tank.port)
     return c
+
+
+@pytest.fixture(scope="session", autouse=True)
+def fmu_cache(tmp_path_factory):
+    """One FMU binary cache for the whole session (subprocesses of the CLI tests inherit it), so the
+    tests never write to the user's ~/.cache and each generated model is compiled once."""
+    path = tmp_path_factory.getbasetemp() / "hydronet_fmu_cache"
+    old = os.environ.get("HYDRONET_FMU_CACHE")
+    os.environ["HYDRONET_FMU_CACHE"] = str(path)
+    yield path
+    if old is None:
+        os.environ.pop("HYDRONET_FMU_CACHE", None)
+    else:
+        os.environ["HYDRONET_FMU_CACHE"] = old

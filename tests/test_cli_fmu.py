@@ -12,9 +12,8 @@ fmpy = pytest.importorskip("fmpy")
 
 
 @pytest.fixture(scope="module")
-def env(tmp_path_factory):
-    cache = tmp_path_factory.getbasetemp() / "hydronet_fmu_cache"
-    return dict(os.environ, HYDRONET_FMU_CACHE=str(cache))
+def env(fmu_cache):
+    return dict(os.environ, HYDRONET_FMU_CACHE=str(fmu_cache))
 
 
 def run(env, *args: str) -> subprocess.CompletedProcess:

@@ -39,18 +39,6 @@ def _load_example():
 ex = _load_example()
 
 
-@pytest.fixture(scope="module", autouse=True)
-def fmu_cache(tmp_path_factory):
-    """The session's binary cache, shared with the other FMU tests."""
-    path = tmp_path_factory.getbasetemp() / "hydronet_fmu_cache"
-    old = os.environ.get("HYDRONET_FMU_CACHE")
-    os.environ["HYDRONET_FMU_CACHE"] = str(path)
-    yield path
-    if old is None:
-        os.environ.pop("HYDRONET_FMU_CACHE", None)
-    else:
-        os.environ["HYDRONET_FMU_CACHE"] = old
-
 
 @pytest.fixture(scope="module")
 def fmus(tmp_path_factory, fmu_cache):

@@ -1,7 +1,6 @@
 """hydronet's structural checker catches deliberately broken model descriptions; compare() and errors."""
 from __future__ import annotations
 
-import os
 import re
 import zipfile
 
@@ -16,8 +15,7 @@ from hydronet.fmu.testmodels import build_model  # noqa: E402
 
 
 @pytest.fixture(scope="module")
-def fmus(tmp_path_factory):
-    os.environ["HYDRONET_FMU_CACHE"] = str(tmp_path_factory.getbasetemp() / "hydronet_fmu_cache")
+def fmus(tmp_path_factory, fmu_cache):
     out = tmp_path_factory.mktemp("check")
     system = build_model("orifice_loop")
     return system, {v: export(system, out / f"ol{v[0]}.fmu", fmi_version=v) for v in ("2.0", "3.0")}

@@ -25,7 +25,6 @@ vane pump load steps (0.05 s) are all inside the runs.
 from __future__ import annotations
 
 import json
-import os
 import subprocess
 import sys
 import textwrap
@@ -97,18 +96,6 @@ class Case:
             self.native_at[rtol] = {s: np.asarray(res[s], dtype=float) for s in self.system.states}
         return self.native_at[rtol]
 
-
-@pytest.fixture(scope="module", autouse=True)
-def fmu_cache(tmp_path_factory):
-    """One binary cache per test session (shared with the other FMU test modules)."""
-    path = tmp_path_factory.getbasetemp() / "hydronet_fmu_cache"
-    old = os.environ.get("HYDRONET_FMU_CACHE")
-    os.environ["HYDRONET_FMU_CACHE"] = str(path)
-    yield path
-    if old is None:
-        os.environ.pop("HYDRONET_FMU_CACHE", None)
-    else:
-        os.environ["HYDRONET_FMU_CACHE"] = old
 
 
 class Cases:

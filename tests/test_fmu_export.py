@@ -1,7 +1,6 @@
 """FMU export: archive layout, fmpy validation, hydronet's structural checks, build cache, errors."""
 from __future__ import annotations
 
-import os
 import xml.etree.ElementTree as ET
 import zipfile
 
@@ -16,18 +15,6 @@ from hydronet.fmu import (UnsupportedFeatureError, VariableNameError, check_mode
                           export, last_export_info)
 from hydronet.fmu.testmodels import MODELS, build_model  # noqa: E402
 
-
-@pytest.fixture(scope="module", autouse=True)
-def fmu_cache(tmp_path_factory):
-    """One binary cache per test session."""
-    path = tmp_path_factory.getbasetemp() / "hydronet_fmu_cache"
-    old = os.environ.get("HYDRONET_FMU_CACHE")
-    os.environ["HYDRONET_FMU_CACHE"] = str(path)
-    yield path
-    if old is None:
-        os.environ.pop("HYDRONET_FMU_CACHE", None)
-    else:
-        os.environ["HYDRONET_FMU_CACHE"] = old
 
 
 @pytest.fixture(scope="module")

@@ -1,7 +1,6 @@
 """Exported FMUs simulated by fmpy (ME and CS) and ecospy (CS), against a reference simulation."""
 from __future__ import annotations
 
-import os
 import subprocess
 import sys
 import textwrap
@@ -17,10 +16,8 @@ from hydronet.fmu.testmodels import MODELS, build_model  # noqa: E402
 
 
 @pytest.fixture(scope="module")
-def exported(tmp_path_factory):
+def exported(tmp_path_factory, fmu_cache):
     """Every test model as FMI 2.0 and 3.0, with a reference solution at rtol 1e-10."""
-    cache = tmp_path_factory.getbasetemp() / "hydronet_fmu_cache"
-    os.environ["HYDRONET_FMU_CACHE"] = str(cache)
     out = tmp_path_factory.mktemp("fmus")
     items = {}
     for name, (_, inputs, t_end) in MODELS.items():
