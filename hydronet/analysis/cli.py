@@ -20,11 +20,11 @@ from __future__ import annotations
 import argparse
 import math
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 
-from ..cli import _assignments, build_circuit, parse_options, register
+from ..cli import _assignments, build_circuit, command, parse_options, register
 
 __all__ = ["parse_range"]
 
@@ -89,17 +89,6 @@ def _common(p: argparse.ArgumentParser) -> None:
                    help="constructor option of the circuit factory, e.g. geometry=circular (repeatable)")
     p.add_argument("--set", action="append", metavar="PATH=VALUE", help="parameter override (repeatable)")
     p.add_argument("--start", action="append", metavar="PATH=VALUE", help="start guess of the steady state")
-
-
-_COMMANDS: dict[str, Callable[[argparse.Namespace], int]] = {}
-
-
-def command(name: str):
-    """Collect a sub-command here; :func:`hydronet.cli.register` adds them to the CLI."""
-    def deco(fn):
-        _COMMANDS[name] = fn
-        return fn
-    return deco
 
 
 # --------------------------------------------------------------------------------------------
@@ -294,4 +283,4 @@ def _add_parsers(sub: Any) -> None:
     bp.add_argument("--csv", type=Path, default=None, help="write the response as CSV")
 
 
-register(_add_parsers, _COMMANDS)
+register(_add_parsers, {})
