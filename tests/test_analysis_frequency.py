@@ -61,3 +61,14 @@ def test_harmonic_fit_recovers_amplitude_and_phase():
     c, amp, ph, res = an.fit_harmonic(t, y, 2.0)
     assert (c, amp, ph) == pytest.approx((0.5, 2.0, -0.7), rel=1e-12, abs=1e-12)
     assert res < 1e-12
+
+
+def test_bode_at_an_operating_point_set_by_input_values():
+    """The PCV's static gain dp/dF_M from the Bode data equals the steady-state sensitivity."""
+    import hydronet as hn
+    from hydronet import analysis as an
+    system = hn.compile(hn.circuits.get("pressure_control_valve", solenoid="input"))
+    b = an.bode(system, "valve.F_M", "consumer.port.p", [1e-3], input_values={"valve.F_M": 70.0})
+    p1 = hn.steady_state(system, inputs={"valve.F_M": 70.0 + 1e-3})["consumer.port.p"]
+    p0 = hn.steady_state(system, inputs={"valve.F_M": 70.0 - 1e-3})["consumer.port.p"]
+    assert b.magnitude[0] == pytest.approx((p1 - p0) / 2e-3, rel=1e-4)

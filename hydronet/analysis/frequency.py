@@ -95,7 +95,8 @@ class Bode:
 
 
 def bode(model: LinearModel | Any, input: str, output: str, freqs: Sequence[float] | np.ndarray, *,
-         op: OperatingPoint | None = None, params: dict[str, float] | None = None) -> Bode:
+         op: OperatingPoint | None = None, params: dict[str, float] | None = None,
+         input_values: dict[str, float] | None = None) -> Bode:
     """Bode data of ``output`` per ``input``.
 
     Parameters
@@ -108,11 +109,13 @@ def bode(model: LinearModel | Any, input: str, output: str, freqs: Sequence[floa
         Output path.
     freqs : array_like
         Frequencies [Hz].
-    op, params
+    op, params : OperatingPoint, dict, optional
         Operating point / parameter overrides when ``model`` is a system.
+    input_values : dict, optional
+        Values of the external inputs at the operating point (by path), when ``op`` is not given.
     """
     if not isinstance(model, LinearModel):
-        model = linearize(model, op, params=params, inputs=[input], outputs=[output])
+        model = linearize(model, op, params=params, inputs=[input], outputs=[output], input_values=input_values)
     f = np.asarray(freqs, dtype=float).ravel()
     return Bode(f, model.frequency_response(f, input, output), input, output)
 
