@@ -7,6 +7,7 @@ from __future__ import annotations
 from typing import Any
 
 import casadi as ca
+import numpy as np
 
 __all__ = ["reg_root", "smooth_abs", "smooth_max", "smooth_min", "smooth_sign", "smooth_step",
            "positive_part"]
@@ -31,9 +32,14 @@ def reg_root(dp: Any, dp_t: Any) -> Any:
     return dp / (dp * dp + dp_t * dp_t + 1e-6) ** 0.25
 
 
+def _sqrt(x: Any) -> Any:
+    # CasADi for symbolic or DM values, numpy for floats and arrays (plots, sizing, tests)
+    return ca.sqrt(x) if isinstance(x, (ca.SX, ca.MX, ca.DM)) else np.sqrt(x)
+
+
 def smooth_abs(x: Any, eps: Any) -> Any:
-    """``sqrt(x^2 + eps^2)``: |x| rounded within ``eps`` of zero."""
-    return ca.sqrt(x * x + eps * eps)
+    """``sqrt(x^2 + eps^2)``: |x| rounded within ``eps`` of zero (numpy or CasADi values)."""
+    return _sqrt(x * x + eps * eps)
 
 
 def smooth_max(a: Any, b: Any, eps: Any) -> Any:
