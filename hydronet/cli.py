@@ -121,6 +121,8 @@ def _simulate(args: argparse.Namespace) -> int:
         print(f"wrote {args.plot}")
     for p in paths:
         print(f"{p:40s} final {res.final(p): .6g} [{res.units.get(p, '')}]")
+    for line in (meta.get("summary") or (lambda r: []))(res):
+        print(line)
     st = res.stats
     print(f"solver {res.solver}: {st.get('wall_time', 0):.3g} s" +
           "".join(f", {k} {int(v)}" for k, v in st.items() if k not in ("wall_time",)))

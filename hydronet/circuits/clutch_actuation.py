@@ -119,8 +119,21 @@ def clutch_actuation(geometry: str = "triangular", leakage: bool = True, **overr
         plot=["line.port.p", "clutch.p_K", "clutch.x_K"],
         csv=["line.port.p", "valve_chamber.port.p", "clutch.p_K", "clutch.x_K", "clutch.F_c", "valve.x",
              "demand.y", "feed.a.q"],
-        sources={k: d[2] for k, d in CLUTCH_DEFAULTS.items()})
+        sources={k: d[2] for k, d in CLUTCH_DEFAULTS.items()},
+        summary=lambda res: _summary(res, v))
     return c
+
+
+def _summary(res, v: dict[str, float]) -> list[str]:
+    """Lines the CLI prints after a run: the shift quality figures."""
+    try:
+        m = shift_metrics(res, x_fill=v["x_fill"], t_fill=v["t_fill"], t_ramp=v["t_ramp"])
+    except ValueError as exc:
+        return [f"shift: {exc}"]
+    return [f"fill time (pulse start to kiss point)    {1e3 * m.fill_time:8.1f} ms",
+            f"clutch pressure at the kiss point        {m.kiss_pressure / 1e5:8.2f} bar",
+            f"overshoot over the fill plateau (30 ms)  {m.overshoot / 1e5:8.2f} bar",
+            f"clutch pressure at the end               {m.final_pressure / 1e5:8.2f} bar"]
 
 
 @dataclass(frozen=True)
