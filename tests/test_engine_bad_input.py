@@ -124,3 +124,20 @@ def test_fluid_override_reaches_component_checks_and_inviscid_orifice_is_finite(
     sys2 = hn.compile(c2)
     q = float(sys2.f_out(0, [], [], sys2.p_default, [])[sys2.output_index("o.a.q")])
     assert q == 0.0
+
+
+def test_steady_start_of_a_family_of_equilibria_names_the_free_states():
+    """Two volumes joined by a laminar resistance, closed otherwise: any equal pressure is a steady
+    state, so a steady-state start is refused and names the free states."""
+    from hydronet.components import LaminarResistance
+    c = hn.Circuit("family")
+    v1 = c.add("v1", Volume(p0=5e5))
+    v2 = c.add("v2", Volume(p0=2e5))
+    r = c.add("r", LaminarResistance())
+    c.connect(v1.port, r.a)
+    c.connect(r.b, v2.port)
+    system = hn.compile(c)
+    op = hn.steady_state(system)
+    assert op.rank_deficiency == 1 and set(op.free_directions[0]) == {"v1.port.p", "v2.port.p"}
+    with pytest.raises(InitializationError, match=r"initialization \(steady state\) is not unique.*v1.port.p"):
+        hn.simulate(system, 0.1, init="steady")

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from ..errors import ParameterError, SolverError
+from ..errors import InitializationError, ParameterError, SolverError
 from ..result import Result
 from ..system import System
 from ..util import suggest
@@ -123,6 +123,12 @@ def simulate(system: System, t_end: float, *, solver: str = "cvodes", rtol: floa
     prob = _problem(system)
     if init == "steady":
         op = steady_state(system, params=params, start=start, inputs=inputs, t=t_start)
+        if op.rank_deficiency:
+            raise InitializationError(
+                f"initialization (steady state) is not unique: {op.rank_deficiency} free direction(s) along "
+                + "; ".join(", ".join(d) for d in op.free_directions) + ". Pick one equilibrium: "
+                "hn.steady_state(system, hold=[<one of these states>], start={...}) and simulate from it "
+                "with start={path: value}")
         x0, z0 = op.x, op.z
     else:
         x0, z0 = system.x_start(params, start), system.z_guess(start)
