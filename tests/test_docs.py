@@ -10,7 +10,12 @@ import pytest
 import hydronet as hn
 import hydronet.components as comps
 
-PUBLIC_FUNCTIONS = [hn.compile, hn.simulate, hn.steady_state]
+import hydronet.analysis as an
+import hydronet.fmu as fmu
+
+PUBLIC_FUNCTIONS = [hn.compile, hn.simulate, hn.steady_state, an.linearize, an.follow_branch, an.stability_map,
+                    an.bode, an.forced_response, an.detect_limit_cycle, an.nondimensionalize, fmu.export,
+                    fmu.compare, fmu.check_model_description]
 
 
 def _documented(doc: str, name: str) -> bool:

@@ -203,7 +203,7 @@ def forced_response(system: Any, sine: str, output: str, freqs: Sequence[float] 
         Forcing frequencies [Hz].
     amplitude : float
         Forcing amplitude (unit of the sine's signal, e.g. N for a force).
-    params, start, inputs
+    params, start, inputs : dict, optional
         Parameter overrides, start guesses, external input values.
     op : OperatingPoint, optional
         Operating point to start from (default: steady state with the sine amplitude 0).
@@ -221,7 +221,7 @@ def forced_response(system: Any, sine: str, output: str, freqs: Sequence[float] 
         Upper limit of the automatic settle time [s].
     points_per_period : int
         Output samples per period in the fitted window.
-    solver, rtol, atol
+    solver, rtol, atol : str, float, float
         Passed to :func:`hydronet.simulate`.
 
     Returns

@@ -414,7 +414,7 @@ def stability_map(system: Any, axis1: Mapping[str, Sequence[float]], axis2: Mapp
         ``{parameter path: values}`` (one entry each); ``axis2`` omitted for a 1-D map.
     params : dict, optional
         Other parameter overrides, the same at every point.
-    start, inputs, hold
+    start, inputs, hold : dict, dict, list, optional
         As for :func:`hydronet.steady_state` (start guesses of the first point of each line,
         external input values, held states).
     follow : str, optional
