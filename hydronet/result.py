@@ -73,7 +73,19 @@ class Result:
         return path
 
     def plot(self, *paths: str, ax: Any = None, file: str | Path | None = None, scale: dict | None = None):
-        """Plot paths over time; paths with the same unit share an axis. Returns the figure."""
+        """Plot paths over time; paths with the same unit share an axis (pressures shown in bar).
+
+        Parameters
+        ----------
+        *paths : str
+            Variables to plot (default: the states).
+        ax : matplotlib axis, optional
+            Draw into this axis instead of a new figure.
+        file : str or Path, optional
+            Save the figure there (PNG).
+        scale : dict, optional
+            Extra factor per path (e.g. ``{"clutch.x_K": 1e3}``).
+        """
         import matplotlib
         if file is not None:
             matplotlib.use("Agg")
@@ -88,11 +100,13 @@ class Result:
         else:
             fig, axes = ax.figure, [ax] * len(units)
         for a, unit in zip(axes, units):
+            # hydraulics reads pressures in bar; the data (CSV, pandas) stay SI
+            shown, factor = ("bar", 1e-5) if unit == "Pa" else (unit, 1.0)
             for p in paths:
                 if self.units.get(p, "") == unit:
-                    k = (scale or {}).get(p, 1.0)
+                    k = (scale or {}).get(p, 1.0) * factor
                     a.plot(self.t, self[p] * k, label=p)
-            a.set_ylabel(f"[{unit}]")
+            a.set_ylabel(f"[{shown}]")
             a.grid(True, alpha=0.3)
             a.legend(loc="best", fontsize=8)
         axes[-1].set_xlabel("time [s]")

@@ -37,3 +37,14 @@ def test_parameters_change_without_recompiling(laminar_discharge):
         exact = 2e5 + 98e5 * np.exp(-G * 1.5e9 * res.t / 2e-4)
         assert np.allclose(res["vol.port.p"], exact, rtol=1e-5)
     assert r2.params["res.G"] == 4e-12
+
+
+def test_instance_units_of_port_variables():
+    from hydronet.components import Step
+    c = hn.Circuit("units")
+    c.add("force", Step(units={"y": "N"}))
+    c.add("plain", Step())
+    res = hn.simulate(hn.compile(c), 0.1, n_points=3)
+    assert res.units["force.y"] == "N" and res.units["plain.y"] == "1"
+    with pytest.raises(hn.errors.ParameterError, match="no port variable 'z'"):
+        Step(units={"z": "N"})

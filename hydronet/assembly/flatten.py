@@ -154,7 +154,7 @@ def _collect(model: FlatModel, fluids: dict[str, Component], registry) -> None:
                 vp = f"{path}.{local}"
                 start = comp._start_values.get(local, pv.start)
                 role = {"across": "across", "through": "through", "input": "input", "output": "output"}[pv.role]
-                model.variables[vp] = VariableInfo(vp, start, None, pv.nominal, pv.unit,
+                model.variables[vp] = VariableInfo(vp, start, None, pv.nominal, comp._units.get(local, pv.unit),
                                                    port.declaration.description, role, path)
                 model.symbols[vp] = port._symbols[pv.name]
                 if local in comp._explicit_starts:

@@ -106,7 +106,7 @@ def clutch_actuation(geometry: str = "triangular", leakage: bool = True, **overr
     feed = c.add("feed", Orifice(A=v["A_feed"]))
     clutch = c.add("clutch", Clutch(A_K=v["A_K"], F_K0=v["F_K0"], c_K=v["c_K"], x_fill=v["x_fill"]))
     t, f = demand_profile(v)
-    demand = c.add("demand", Table(t, f))
+    demand = c.add("demand", Table(t, f, units={"y": "N"}))
 
     c.connect(tank.port, pump.inlet, reg_edge.b, valve.T)
     c.connect(pump.outlet, line.port, reg.feedback, reg_edge.a, valve.P)
@@ -116,7 +116,7 @@ def clutch_actuation(geometry: str = "triangular", leakage: bool = True, **overr
     c.connect(demand.y, valve.F_M)
     c.metadata.update(
         t_end=0.6, n_points=1201, solver="cvodes",
-        plot=["line.port.p", "clutch.p_K", "clutch.x_K"],
+        plot=["line.port.p", "clutch.p_K", "clutch.x_K", "demand.y"],
         csv=["line.port.p", "valve_chamber.port.p", "clutch.p_K", "clutch.x_K", "clutch.F_c", "valve.x",
              "demand.y", "feed.a.q"],
         sources={k: d[2] for k, d in CLUTCH_DEFAULTS.items()},

@@ -56,7 +56,8 @@ class Component:
     """Base class of every model component.
 
     Parameters and variable start values are set by keyword: ``Volume(V=1e-4, p=2e5)``.
-    A keyword ``fluid=`` gives a hydraulic component its own fluid instead of the circuit's.
+    A keyword ``fluid=`` gives a hydraulic component its own fluid instead of the circuit's;
+    ``units={"y": "N"}`` sets the unit of port variables of this instance (a signal used as a force).
     """
 
     #: True for a base class that is not balanced alone (a two-port partial, say)
@@ -97,6 +98,10 @@ class Component:
         self._path: str | None = None
         self._own_fluid = kwargs.pop("fluid", None)
         self._active_fluid = None
+        #: per-instance units of port variables ('y', 'port.p'), e.g. a Step used as a force in N
+        self._units: dict[str, str] = {}
+        for local, unit in (kwargs.pop("units", None) or {}).items():
+            self.set_unit(local, unit)
         for key, value in kwargs.items():
             if key in self._parameters:
                 self.set_parameter(key, value)
@@ -128,6 +133,14 @@ class Component:
             raise ParameterError(f"{type(self).__name__}: no variable '{name}'{suggest(name, known)}")
         self._start_values[name] = float(value)
         self._explicit_starts.add(name)
+
+    def set_unit(self, name: str, unit: str) -> None:
+        """Unit text of a port variable of this instance (``"y"``, ``"port.p"``) in results and FMUs."""
+        known = [f"{pn}.{v.name}" if v.name else pn for pn, d in self._port_decls.items() for v in d.variables()]
+        if name not in known:
+            from ..util import suggest
+            raise ParameterError(f"{type(self).__name__}: no port variable '{name}'{suggest(name, known)}")
+        self._units[name] = str(unit)
 
     @property
     def fluid(self):
