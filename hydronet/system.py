@@ -72,10 +72,12 @@ class System:
     # -- sizes and lookups ------------------------------------------------------------------
     @property
     def nx(self) -> int:
+        """Number of states."""
         return len(self.states)
 
     @property
     def nz(self) -> int:
+        """Number of tear variables."""
         return len(self.algebraics)
 
     def output_index(self, path: str) -> int:
@@ -172,6 +174,7 @@ class System:
         return np.array([bool(s.fixed) for s in self.state_starts], dtype=bool)
 
     def z_guess(self, start: dict[str, float] | None = None) -> np.ndarray:
+        """First guess of the tear variables (their start values, or ``start`` by path)."""
         z = self._z_start.copy()
         for path, value in (start or {}).items():
             if path in self.algebraics:

@@ -31,11 +31,14 @@ class FlatEquation:
     label: str          # short human description
 
     def text(self) -> str:
+        """``owner: label``, for error messages."""
         return f"{self.owner}: {self.label}"
 
 
 @dataclass
 class FlatParameter:
+    """One parameter: path, symbol, value in use, declaration and owning component."""
+
     path: str
     symbol: ca.SX
     value: float

@@ -13,6 +13,8 @@ __all__ = ["register", "get", "names", "describe", "Entry"]
 
 @dataclass(frozen=True)
 class Entry:
+    """A registered circuit factory and its one-line description."""
+
     name: str
     factory: Callable[..., Circuit]
     description: str
@@ -50,6 +52,7 @@ def names() -> list[str]:
 
 
 def describe(name: str) -> str:
+    """One-line description of the registered circuit ``name``."""
     _load_builtin()
     return _REGISTRY[name].description
 

@@ -64,6 +64,7 @@ class PortDeclaration:
         return instance._ports[self.name]
 
     def variables(self) -> tuple[PortVariable, ...]:
+        """The port kind's variables with this declaration's unit, start and nominal applied."""
         out = []
         for v in self.kind.variables:
             out.append(PortVariable(v.name, v.role, self.unit or v.unit,
@@ -114,6 +115,7 @@ class Port:
     # -- identity --------------------------------------------------------------------------
     @property
     def path(self) -> str:
+        """Dotted path of the port (component path + port name)."""
         base = getattr(self.owner, "_path", None) or type(self.owner).__name__
         return f"{base}.{self.name}"
 
@@ -121,6 +123,7 @@ class Port:
         return f"<{self.kind.name} port {self.path}>"
 
     def variable_path(self, var: str) -> str:
+        """Path of port variable ``var`` (the port path itself for signals)."""
         return self.path if self.kind.signal else f"{self.path}.{var}"
 
     # -- symbols ---------------------------------------------------------------------------

@@ -35,10 +35,12 @@ class SampledBlock(Component):
     step: float = 1e-3
 
     def output_names(self) -> list[str]:
+        """Names of the held outputs (RealOutput ports)."""
         return [n for n, d in self._port_decls.items()
                 if isinstance(d, RealOutput)]
 
     def input_names(self) -> list[str]:
+        """Names of the inputs read from the circuit (RealInputs other than the held values)."""
         return [n for n, d in self._port_decls.items()
                 if isinstance(d, RealInput) and not n.startswith(HELD_PREFIX)]
 

@@ -24,6 +24,7 @@ class DerivativeRegistry:
         self._var: dict[str, ca.SX] = {}
 
     def add(self, var: ca.SX) -> ca.SX:
+        """Create and return the derivative symbol ``der(name)`` of ``var``."""
         name = var.name()
         d = ca.SX.sym(f"der({name})")
         self._der[name] = d
@@ -31,9 +32,11 @@ class DerivativeRegistry:
         return d
 
     def derivative_of(self, name: str) -> ca.SX | None:
+        """Derivative symbol of the variable named ``name``, or None (a parameter or time)."""
         return self._der.get(name)
 
     def items(self):
+        """(variable, derivative) symbol pairs in registration order."""
         return [(self._var[k], v) for k, v in self._der.items()]
 
 

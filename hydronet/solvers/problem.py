@@ -33,6 +33,7 @@ class FastCall:
             self._buf.set_res(i, memoryview(a))
 
     def set(self, i: int, value) -> None:
+        """Copy ``value`` into input ``i`` (kept for later calls)."""
         self._in[i][:] = value
 
     def __call__(self, *args) -> list[np.ndarray]:
@@ -64,11 +65,13 @@ class ScaledProblem:
 
     # -- functions of (t, xs, zs, p, u) --------------------------------------------------------
     def dae_functions(self) -> tuple[ca.Function, ca.Function]:
+        """Scaled ``ode_s(t, xs, zs, p, u)`` and ``alg_s(...)``."""
         t, xs, zs, p, u = self.sym
         return (ca.Function("ode_s", [t, xs, zs, p, u], [self.ode_s]),
                 ca.Function("alg_s", [t, xs, zs, p, u], [self.alg_s]))
 
     def output_function(self) -> ca.Function:
+        """Outputs ``y(t, xs, zs, p, u)`` (physical units) of the scaled problem."""
         t, xs, zs, p, u = self.sym
         return ca.Function("out_s", [t, xs, zs, p, u], [self.out])
 

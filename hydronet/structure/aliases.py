@@ -31,6 +31,7 @@ class AliasResult:
     state_candidates: set[str] = field(default_factory=set)
 
     def members(self, root: str) -> list[str]:
+        """Every variable path that is an alias of ``root`` (root included)."""
         return sorted(v for v, (r, _) in self.root.items() if r == root)
 
 

@@ -27,6 +27,7 @@ class Incidence:
 
     @classmethod
     def build(cls, equations: list[FlatEquation], unknowns: list[str]) -> "Incidence":
+        """Incidence of ``equations`` in ``unknowns`` (symbol names)."""
         index = {u: j for j, u in enumerate(unknowns)}
         rows = []
         for eq in equations:
