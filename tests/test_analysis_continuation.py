@@ -1,4 +1,4 @@
-"""Natural-parameter continuation of steady states."""
+"""Continuation of steady states: natural-parameter and pseudo-arclength (through folds)."""
 from __future__ import annotations
 
 import numpy as np
@@ -73,3 +73,113 @@ def test_unknown_parameter_is_refused():
     sys_ = hn.compile(_orifice_circuit())
     with pytest.raises(hn.errors.ParameterError, match="unknown parameter"):
         an.follow_branch(sys_, "src.qq", [1e-5, 2e-5])
+
+
+# --------------------------------------------------------------------------------------------
+# pseudo-arclength continuation
+
+G1, P_REF = 1e-11, 1e5
+QF = 2 / 3 * G1 * P_REF                 # |q| at the folds of fold_circuit, dp = -+P_REF
+
+
+def _cubic_residual(dp, q):
+    return -G1 * dp + G1 / (3 * P_REF ** 2) * dp ** 3 - q
+
+
+@pytest.fixture(scope="module")
+def s_branch():
+    sys_ = hn.compile(fold_circuit())
+    q = np.linspace(-2 * QF, 2 * QF, 21)
+    seen = []
+    br = an.follow_branch(sys_, "src.q", q, start={"vol.port.p": 1e5 - 3e5}, method="arclength",
+                          callback=lambda k, op: seen.append(k))
+    return sys_, br, seen
+
+
+def test_arclength_passes_both_folds_of_the_s_curve(s_branch):
+    sys_, br, seen = s_branch
+    assert br.method == "arclength" and br.kind == "parameter" and "end of the range" in br.message
+    assert br.ok.all() and not br.errors and seen == list(range(len(br)))
+    lam = br.param_values
+    np.testing.assert_array_equal(br.values, lam)
+    assert lam[0] == -2 * QF and lam[-1] == pytest.approx(2 * QF, rel=1e-12)
+    dp = br["vol.port.p"] - 1e5
+    # all three branches were visited, in order: lower, middle (unstable), upper
+    assert dp[0] < -P_REF and dp[-1] > P_REF and np.any(np.abs(dp) < 0.5 * P_REF)
+    assert np.all(np.diff(dp) > 0)                   # the state increases monotonically along the S
+    # every point solves F = 0: the analytic balance and the scaled residual of the solver
+    assert np.max(np.abs(_cubic_residual(dp, lam))) < 1e-6 * QF
+    assert max(op.residual for op in br) <= 1e-9
+    for op in br.points[::5]:
+        xdot = np.array(sys_.f_ode(op.t, op.x, op.z, op.p, op.u)).ravel()
+        assert np.all(np.abs(xdot / sys_.x_nominal) < 1e-6)
+    # two folds, at q = +QF (dp = -P_REF) then q = -QF (dp = +P_REF)
+    assert len(br.folds) == 2
+    np.testing.assert_allclose(br.fold_values, [QF, -QF], rtol=1e-9)
+    fdp = [op["vol.port.p"] - 1e5 for op in br.fold_points]
+    np.testing.assert_allclose(fdp, [-P_REF, P_REF], rtol=1e-6)
+    for k in br.folds:                               # parameter turns back between k and k + 1
+        assert br.tangent_param[k] * br.tangent_param[k + 1] < 0
+    segs = np.split(np.arange(len(br)), [f + 1 for f in br.folds])
+    assert all(np.all(np.diff(lam[s]) > 0) for s in (segs[0], segs[2]))
+    assert np.all(np.diff(lam[segs[1]]) < 0)
+    # numeric turning points: extremes of q(dp) on a dense grid, and the vertex of the parabola
+    # q(dp) through the three branch points around each fold
+    dense = np.linspace(-3 * P_REF, 3 * P_REF, 600001)
+    qd = _cubic_residual(dense, 0.0)
+    np.testing.assert_allclose(br.fold_values, [qd[dense < 0].max(), qd[dense > 0].min()], rtol=1e-9)
+    assert lam[segs[0]].max() <= QF and lam[segs[1]].min() >= -QF
+    for k, expect in zip(br.folds, (QF, -QF)):
+        j = k if abs(lam[k] - expect) < abs(lam[k + 1] - expect) else k + 1
+        a, b, c = np.polyfit(dp[j - 1:j + 2] / P_REF, lam[j - 1:j + 2], 2)
+        assert c - b ** 2 / (4 * a) == pytest.approx(expect, rel=2e-2)
+        assert -b / (2 * a) == pytest.approx(np.sign(-expect), abs=0.1)
+
+
+def test_arclength_stability_along_the_s_curve(s_branch):
+    sys_, br, _ = s_branch
+    dp = br["vol.port.p"] - 1e5
+    lam_exact = -(-G1 + 3 * G1 / (3 * P_REF ** 2) * dp ** 2) * 1.65e9 / 1e-4
+    np.testing.assert_allclose(br.max_real, lam_exact, rtol=1e-7, atol=1e-6)
+    np.testing.assert_array_equal(br.stable, np.abs(dp) > P_REF)
+    assert np.all(br.frequency == 0.0) and br.hopf == []      # a real eigenvalue crosses at the folds
+    for op in br.fold_points:                                   # ... and is zero there
+        assert abs(an.linearize(sys_, op, inputs=[], outputs=[]).eig().max_real) < 1e-6 * np.abs(br.max_real).max()
+
+
+def test_natural_branch_reports_values_and_no_folds():
+    sys_ = hn.compile(fold_circuit())
+    q = np.linspace(-2 * QF, 2 * QF, 21)
+    br = an.follow_branch(sys_, "src.q", q, start={"vol.port.p": 1e5 - 3e5})
+    assert br.method == "natural" and br.folds == [] and len(br.arclength) == 0
+    np.testing.assert_array_equal(br.values, q)
+    ok = br.ok
+    np.testing.assert_array_equal(br.param_values[ok], q[ok])
+    assert np.isnan(br.param_values[~ok]).all() and np.isnan(br.max_real).all()
+
+
+def test_arclength_flags_the_hopf_point_of_the_feedback_loop():
+    from hydronet.analysis import examples as ex
+    m, c, a_f, v, g, kx = 0.015, 16000.0, 5e-5, 1e-5, 1e-11, 0.1
+    sys_ = hn.compile(ex.feedback_loop_circuit(m=m, c=c, A_F=a_f, V=v, G=g, K_x=kx))
+    d_crit = ex.feedback_loop_critical_damping(m, c, a_f, v, kx, g)
+    d = np.linspace(1.0, 60.0, 30)
+    br = an.follow_branch(sys_, "damper.d", d, method="arclength")
+    assert br.folds == [] and np.all(np.diff(br.param_values) > 0) and br.param_values[-1] == pytest.approx(60.0)
+    assert len(br.hopf) == 1 and np.all(br.frequency > 0)
+    k = br.hopf[0]
+    assert br.param_values[k] < d_crit < br.param_values[k + 1]
+    assert br.hopf_values[0] == pytest.approx(d_crit, rel=1e-2)
+    assert br.max_real[k] > 0 > br.max_real[k + 1]
+    direct = hn.steady_state(sys_, params={"damper.d": br.param_values[3]})
+    np.testing.assert_allclose(br[3].x, direct.x, rtol=1e-7, atol=1e-12)
+    nat = an.follow_branch(sys_, "damper.d", d, stability=True)
+    assert len(nat.hopf) == 1 and d[nat.hopf[0]] < d_crit < d[nat.hopf[0] + 1]
+
+
+def test_arclength_validation():
+    sys_ = hn.compile(_orifice_circuit())
+    with pytest.raises(hn.errors.ParameterError, match="method"):
+        an.follow_branch(sys_, "src.q", [1e-5, 2e-5], method="pseudo")
+    with pytest.raises(hn.errors.ParameterError, match="values"):
+        an.follow_branch(sys_, "src.q", [1e-5, 1e-5], method="arclength")

@@ -104,3 +104,58 @@ def test_follow_the_other_axis_and_validation(loop):
         an.stability_map(loop, {"damper.d": [-1.0, 1.0]}, workers=0)      # d >= 0 checked up front
     with pytest.raises(hn.errors.ParameterError):
         an.stability_map(loop, {"damper.d": [1.0]}, {"damper.d": [2.0]}, workers=0)
+
+
+# --------------------------------------------------------------------------------------------
+# an external input (unconnected RealInput) as a swept axis
+
+F_M = np.linspace(20.0, 60.0, 9)
+
+
+@pytest.fixture(scope="module")
+def pcv():
+    return hn.compile(hn.circuits.get("pressure_control_valve", solenoid="input"))
+
+
+def test_input_axis_matches_direct_solves(pcv):
+    assert "valve.F_M" in pcv.inputs
+    m = an.stability_map(pcv, {"valve.F_M": F_M}, workers=0, params={"valve.d": 2.0},
+                         inputs={"valve.F_M": 1.0}, outputs=["consumer.port.p"])
+    assert m.ok.all() and not m.failures and m.follow == "valve.F_M"
+    for k, f in enumerate(F_M):
+        op = hn.steady_state(pcv, params={"valve.d": 2.0}, inputs={"valve.F_M": f})
+        np.testing.assert_allclose(m.states[k], op.x, rtol=1e-7, atol=1e-9 * pcv.x_nominal.max())
+        lm = an.linearize(pcv, op, inputs=[], outputs=[])
+        assert m.max_real[k] == pytest.approx(lm.eig().max_real, rel=1e-7, abs=1e-6)
+        assert m.values["consumer.port.p"][k] == pytest.approx(op["consumer.port.p"], rel=1e-9)
+    # one refined crossing (an oscillatory mode goes unstable as the solenoid force rises)
+    (fc,) = m.crossings[:, 0]
+    assert F_M[0] < fc < F_M[-1] and not m.stable[-1]
+    at = hn.steady_state(pcv, params={"valve.d": 2.0}, inputs={"valve.F_M": fc})
+    modes = an.linearize(pcv, at, inputs=[], outputs=[]).eig()
+    assert abs(modes.max_real) < 1e-6 * np.abs(m.max_real).max() and modes.dominant.frequency > 0
+    # the branch sees it as a Hopf candidate, with both methods and the input routed to u
+    for method in ("natural", "arclength"):
+        br = an.follow_branch(pcv, "valve.F_M", F_M, params={"valve.d": 2.0}, method=method, stability=True)
+        assert br.kind == "input" and br.ok.all() and len(br.hopf) == 1
+        assert br.hopf_values[0] == pytest.approx(fc, rel=2e-2)
+        k = pcv.inputs.index("valve.F_M")
+        np.testing.assert_allclose([op.u[k] for op in br], br.param_values, rtol=1e-12)
+        assert all(op.params["valve.d"] == 2.0 for op in br)
+
+
+def test_input_axis_in_a_2d_map_either_way_followed(pcv):
+    d = np.array([1.0, 2.0, 5.0])
+    by_input = an.stability_map(pcv, {"valve.d": d}, {"valve.F_M": F_M}, follow="valve.F_M", workers=0)
+    by_param = an.stability_map(pcv, {"valve.d": d}, {"valve.F_M": F_M}, workers=0)
+    assert by_input.ok.all() and by_param.ok.all()
+    np.testing.assert_allclose(by_input.max_real, by_param.max_real, rtol=1e-7, atol=1e-6)
+    np.testing.assert_allclose(by_input.states, by_param.states, rtol=1e-7, atol=1e-12)
+    for dv, fc in by_input.crossings:                  # refined along the input
+        at = hn.steady_state(pcv, params={"valve.d": dv}, inputs={"valve.F_M": fc})
+        assert abs(an.linearize(pcv, at, inputs=[], outputs=[]).eig().max_real) < 1e-3
+    op = hn.steady_state(pcv, params={"valve.d": 5.0}, inputs={"valve.F_M": F_M[4]})
+    assert by_param.max_real[2, 4] == pytest.approx(an.linearize(pcv, op, inputs=[], outputs=[]).eig().max_real,
+                                                    rel=1e-7)
+    with pytest.raises(hn.errors.ParameterError):
+        an.stability_map(pcv, {"valve.F_MM": F_M}, workers=0)

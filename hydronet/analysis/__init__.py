@@ -5,7 +5,8 @@ Everything here is built on the public :class:`hydronet.System` interface (CasAD
 ``f_ode``, ``g_alg``, ``f_out`` and the path lists) and on :func:`hydronet.steady_state` /
 :func:`hydronet.simulate`. One module per concept:
 
-* :mod:`.continuation` -- :func:`follow_branch` (steady states along a parameter)
+* :mod:`.continuation` -- :func:`follow_branch` (steady states along a parameter or input;
+  natural-parameter or pseudo-arclength through folds, with fold and Hopf detection)
 * :mod:`.linearize` -- :func:`linearize`, :class:`LinearModel`, :class:`Modes`
 * :mod:`.sweep` -- :func:`stability_map`, :class:`StabilityMap` (process pool or Dask)
 * :mod:`.frequency` -- :func:`bode`, :func:`forced_response`, :func:`compare_responses`

@@ -1,4 +1,4 @@
-"""Parameter sweeps and stability maps over one or two parameters, in parallel.
+"""Parameter sweeps and stability maps over one or two parameters or external inputs, in parallel.
 
 A map is cut into *lines*: for each value of the other parameter, the steady state is followed
 along one parameter (``follow``) by natural-parameter continuation
@@ -26,7 +26,7 @@ import numpy as np
 
 from ..errors import ParameterError
 from ._image import SystemImage, image_key
-from .continuation import follow_branch
+from .continuation import _kind_of, _with_value, follow_branch
 from .linearize import linearize
 
 __all__ = ["StabilityMap", "stability_map", "boundary_lines"]
@@ -47,9 +47,9 @@ class StabilityMap:
     Attributes
     ----------
     axes : list of (str, numpy.ndarray)
-        Parameter paths and their values.
+        Parameter (or external input) paths and their values.
     follow : str
-        The parameter along which each line was followed by continuation.
+        The path along which each line was followed by continuation.
     max_real : numpy.ndarray
         Largest real part of the eigenvalues [1/s]; < 0 stable.
     frequency : numpy.ndarray
@@ -317,11 +317,11 @@ def _refine(system: Any, task: _LineTask, branch: Any, mr: np.ndarray) -> list[f
             out.append(float(v[j] if a == 0.0 else v[j + 1]))
             continue
         guess = {"op": branch.points[j]}
+        kind = "parameter" if task.follow in system.parameters else "input"
 
         def fun(lam: float) -> float:
-            pr = dict(task.fixed)
-            pr[task.follow] = lam
-            op = steady_state(system, params=pr, start=task.start, inputs=task.inputs, guess=guess["op"],
+            pr, inp = _with_value(task.follow, kind, lam, task.fixed, task.inputs)
+            op = steady_state(system, params=pr, start=task.start, inputs=inp, guess=guess["op"],
                               hold=task.hold)
             guess["op"] = op
             return _evaluate(system, op)[0]
@@ -389,7 +389,8 @@ class _Bar:
 
 def _axis(arg: Mapping[str, Sequence[float]], which: str) -> tuple[str, np.ndarray]:
     if not isinstance(arg, Mapping) or len(arg) != 1:
-        raise ParameterError(f"stability_map: {which} axis must be a dict {{parameter path: values}} with one entry")
+        raise ParameterError(f"stability_map: {which} axis must be a dict {{parameter or input path: values}} "
+                             "with one entry")
     (path, vals), = arg.items()
     v = np.asarray(vals, dtype=float).ravel()
     if len(v) < 1 or not np.all(np.isfinite(v)):
@@ -411,14 +412,17 @@ def stability_map(system: Any, axis1: Mapping[str, Sequence[float]], axis2: Mapp
     system : System
         From :func:`hydronet.compile`.
     axis1, axis2 : dict
-        ``{parameter path: values}`` (one entry each); ``axis2`` omitted for a 1-D map.
+        ``{path: values}`` (one entry each); ``axis2`` omitted for a 1-D map. A path is a
+        parameter (``system.parameters``) or an external input (``system.inputs``, an unconnected
+        ``RealInput``); an input's value is passed to the solves as ``inputs=`` (overriding
+        ``inputs``).
     params : dict, optional
         Other parameter overrides, the same at every point.
     start, inputs, hold : dict, dict, list, optional
         As for :func:`hydronet.steady_state` (start guesses of the first point of each line,
         external input values, held states).
     follow : str, optional
-        Axis parameter along which each line is followed by continuation (default: axis 1's).
+        Axis path along which each line is followed by continuation (default: axis 1's).
     outputs : list of str
         Output paths to record at every point (``StabilityMap.values``).
     refine : bool
@@ -444,8 +448,8 @@ def stability_map(system: Any, axis1: Mapping[str, Sequence[float]], axis2: Mapp
     Raises
     ------
     ParameterError
-        Unknown parameter path or a value out of range (checked for every grid point before any
-        work starts).
+        Unknown parameter / input path or a value out of range (checked for every grid point before
+        any work starts).
 
     Notes
     -----
@@ -464,17 +468,26 @@ def stability_map(system: Any, axis1: Mapping[str, Sequence[float]], axis2: Mapp
     follow = names[0] if follow is None else follow
     if follow not in names:
         raise ParameterError(f"stability_map: follow='{follow}' is not an axis ({', '.join(names)})")
+    kinds = {n: _kind_of(system, n, float(v[0])) for n, v in axes}
     base = dict(params or {})
+    base_inputs = dict(inputs or {})
     for n in names:
         base.pop(n, None)
+        base_inputs.pop(n, None)
     outputs = list(outputs)
     for pth in outputs:
         system.output_index(pth)
     # validate every grid point with the real System (range and consistency checks)
     grids = np.meshgrid(*[a[1] for a in axes], indexing="ij")
+    system.input_vector(base_inputs)
     for combo in zip(*[g.ravel() for g in grids]):
-        system.param_vector({**base, **dict(zip(names, combo))})
-    system.input_vector(inputs)
+        pr, inp = dict(base), dict(base_inputs)
+        for n, v in zip(names, combo):
+            (pr if kinds[n] == "parameter" else inp)[n] = float(v)
+        system.param_vector(pr)
+        if len(inp) > len(base_inputs):
+            system.input_vector(inp)
+    inputs = base_inputs
 
     k_follow = names.index(follow)
     other = [a for a in axes if a[0] != follow]
@@ -483,8 +496,8 @@ def stability_map(system: Any, axis1: Mapping[str, Sequence[float]], axis2: Mapp
     if other:
         opath, ovals = other[0]
         for i, val in enumerate(ovals):
-            tasks.append(_LineTask(i, follow, fvals, {**base, opath: float(val)}, start, inputs, hold, outputs,
-                                   refine, refine_tol))
+            fixed, line_inputs = _with_value(opath, kinds[opath], float(val), base, inputs)
+            tasks.append(_LineTask(i, follow, fvals, fixed, start, line_inputs, hold, outputs, refine, refine_tol))
     else:
         tasks.append(_LineTask(0, follow, fvals, base, start, inputs, hold, outputs, refine, refine_tol))
 
