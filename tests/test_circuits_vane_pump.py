@@ -14,10 +14,10 @@ import pytest
 import hydronet as hn
 from hydronet.analysis import detect_limit_cycle, follow_branch, linearize, stability_map
 from hydronet.analysis.linearize import modes_of
-from hydronet.circuits.vane_pump import (VANE_PUMP_DEFAULTS, VANE_PUMP_SYSTEM_DEFAULTS, RegulatorValve, cracking_pressure,
+from hydronet.circuits.vane_pump import (VANE_PUMP_DEFAULTS, VANE_PUMP_SYSTEM_DEFAULTS, cracking_pressure,
                                          damping_ratio, displacement, natural_frequency, regulated_start,
                                          ring_stroke_force, system_pressure)
-from hydronet.components import ControlledPressureSource, PressureSource, Ramp, Tank
+from hydronet.components import ControlledPressureSource, PressureSource, Ramp, RegulatorValve, Tank
 from hydronet.errors import ParameterError
 
 D = {k: v[0] for k, v in VANE_PUMP_SYSTEM_DEFAULTS.items()}
@@ -128,7 +128,7 @@ def regulator_bench(p_source) -> hn.Circuit:
 
 def test_regulator_cracking_pressure_from_the_parameters_and_observed(system):
     p = dict(zip(system.parameters, system.p_default))
-    assert p["regulator.F0"] / p["regulator.A_R"] == pytest.approx(5.8e5, rel=1e-12)
+    assert p["regulator.F0"] / p["regulator.A_F"] == pytest.approx(5.8e5, rel=1e-12)
     assert cracking_pressure(D["F_R0"], D["A_R"]) == pytest.approx(5.8e5, rel=1e-12)
     # steady-state sweep of the line pressure: at rest on the stop below 5.8 bar, then x = (A_R*dp - F0)/k
     bench = hn.compile(regulator_bench(PressureSource(p=1e5)))

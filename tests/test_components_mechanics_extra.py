@@ -1,4 +1,5 @@
-"""End stops and mechanical sensors: the smooth contact law, contact frequency, force balance, sensors."""
+"""End stops and mechanical sensors: the smooth contact law, contact frequency, force balance, sensors,
+pressure force on a flange."""
 from __future__ import annotations
 
 import math
@@ -6,10 +7,11 @@ import math
 import casadi as ca
 import numpy as np
 import pytest
+from component_helpers import evaluate
 
 import hydronet as hn
-from hydronet.components import (ConstantForce, EndStop, Fixed, ForceSensor, Mass, PositionSensor, Spring,
-                                 VelocitySensor)
+from hydronet.components import (ConstantForce, EndStop, Fixed, ForceSensor, Mass, PositionSensor, PressureForce,
+                                 PressureSource, Spring, VelocitySensor)
 from hydronet.components.mechanics_extra import clip_negative, contact_force, smooth_ramp, smooth_unit_step
 from hydronet.errors import ParameterError
 
@@ -133,3 +135,39 @@ def test_bad_stop_parameters_are_refused_naming_the_parameter():
         hn.compile(stop_bench(x_min=-1e-5, x_max=1e-5, eps_stop=1e-5))
     with pytest.raises(ParameterError, match=r"stop\.f_stop"):
         hn.compile(stop_bench(f_stop=0.0))
+
+
+def pressure_force_bench(p: float = 20e5, **opts) -> hn.Circuit:
+    c = hn.Circuit("push")
+    src, wall = c.add("src", PressureSource(p=p)), c.add("wall", Fixed())
+    push = c.add("push", PressureForce(**opts))
+    c.connect(src.port, push.port)
+    c.connect(wall.flange, push.flange)
+    return c
+
+
+@pytest.mark.parametrize("direction", [1, -1])
+def test_pressure_force_is_direction_times_area_times_pressure_without_flow(direction):
+    system = hn.compile(pressure_force_bench(A=3e-4, direction=direction))
+    for p in (1e5, 20e5, 57e5):
+        # -flange.f is the force on the connected body
+        assert -evaluate(system, "push.flange.f", {"src.p": p}) == pytest.approx(direction * 3e-4 * p, rel=1e-14)
+        assert evaluate(system, "push.port.q", {"src.p": p}) == 0.0
+    # on a mass with a spring it settles where the spring takes the force: x = direction*A*p/c
+    c = hn.Circuit("push_spring")
+    src, wall = c.add("src", PressureSource(p=20e5)), c.add("wall", Fixed())
+    push, mass = c.add("push", PressureForce(A=3e-4, direction=direction)), c.add("mass", Mass(m=0.1))
+    spring = c.add("spring", Spring(c=1e6))
+    c.connect(src.port, push.port)
+    c.connect(wall.flange, spring.a)
+    c.connect(spring.b, mass.a, push.flange)
+    op = hn.steady_state(hn.compile(c))
+    assert op["mass.a.s"] == pytest.approx(direction * 3e-4 * 20e5 / 1e6, rel=1e-9)
+
+
+def test_pressure_force_refuses_bad_settings():
+    for bad in (0, 2, True, "1"):
+        with pytest.raises(ParameterError, match="direction must be"):
+            PressureForce(direction=bad)
+    with pytest.raises(ParameterError, match=r"push\.A"):
+        hn.compile(pressure_force_bench(A=0.0))

@@ -10,8 +10,8 @@ from component_helpers import GAMMA, evaluate, integral, sensitivity, storage, t
 
 import hydronet as hn
 from hydronet.components import (CheckValve, Fixed, Force, FlowSource, Orifice, PressureControlValve,
-                                 PressureSource, RectangularEdge, ReliefValve, SpoolBody, SpoolValve3Way,
-                                 Step, Tank, TriangularEdge, Volume)
+                                 PressureSource, RectangularEdge, RegulatorValve, ReliefValve, SpoolBody,
+                                 SpoolValve3Way, Step, Tank, TriangularEdge, Volume)
 from hydronet.errors import ParameterError
 
 # ---- three-way spool valve ---------------------------------------------------------------------
@@ -238,3 +238,71 @@ def test_pressure_valves_refuse_bad_parameters():
         hn.compile(two_port_bench(ReliefValve(dp_open=0.0)))
     with pytest.raises(ParameterError, match=r"dut\.A_max"):
         hn.compile(two_port_bench(CheckValve(A_max=-1e-6)))
+
+
+# ---- pressure regulator valve (feedback pressure against the spring) ------------------------------
+
+
+def regulator_bench(p_P: float = 33e5, p_A: float = 15e5, **valve) -> hn.Circuit:
+    """Measured supply pressure ``P`` and actuator chamber ``A`` as sources, ``T`` to tank."""
+    c = hn.Circuit("regulator")
+    P, A, T = c.add("P", PressureSource(p=p_P)), c.add("A", PressureSource(p=p_A)), c.add("T", Tank())
+    reg = c.add("reg", RegulatorValve(**valve))
+    c.connect(P.port, reg.P)
+    c.connect(A.port, reg.A)
+    c.connect(T.port, reg.T)
+    return c
+
+
+def test_regulator_valve_balances_the_measured_pressure_against_the_spring():
+    system = hn.compile(regulator_bench())
+    m, c, F0, A_F, l_R, u = 0.015, 16000.0, 29.0, 5e-5, 0.0082, 2.4e-4
+    dps = np.linspace(28e5, 36e5, 17)
+    ops = []
+    for dp in dps:
+        x_guess = (A_F * dp - F0) / c
+        ops.append(hn.steady_state(system, params={"P.p": 1e5 + dp}, start={"reg.x": x_guess}))
+    x = np.array([op["reg.x"] for op in ops])
+    # force balance off the stops: A_F*(p_P - p_T) = F0 + c*x, the pressure opens against the spring
+    assert np.allclose(A_F * dps, F0 + c * x, rtol=1e-9)
+    assert np.all(np.abs([op["reg.v"] for op in ops]) < 1e-12)
+    # the land centred at l_R: supply edge open above, tank edge open below
+    q_PA, q_AT = np.array([op["reg.q_PA"] for op in ops]), np.array([op["reg.q_AT"] for op in ops])
+    assert np.all(np.diff(q_PA) >= 0) and np.all(np.diff(q_AT) <= 0)      # opening monotonic in pressure
+    assert np.all(np.diff(q_PA - q_AT) > 0)                               # net chamber feed strictly rising
+    assert q_PA[x > l_R + u + 1e-4].min() > 5 * np.abs(q_PA[x < l_R - u]).max()     # beyond the leakage
+    assert q_AT[x < l_R - u - 1e-4].min() > 5 * np.abs(q_AT[x > l_R + u]).max()
+    centred = (F0 + c * l_R) / A_F
+    op = hn.steady_state(system, params={"P.p": 1e5 + centred}, start={"reg.x": l_R})
+    assert op["reg.x"] == pytest.approx(l_R, rel=1e-9)
+    # below the cracking pressure F0/A_F the spring holds it on its rest stop x = 0
+    rest = hn.steady_state(system, params={"P.p": 1e5 + 0.8 * F0 / A_F}, start={"reg.x": 0.0})
+    k_contact = m * (2 * math.pi * 2000.0) ** 2
+    assert -rest["reg.x"] == pytest.approx(0.2 * F0 / k_contact, rel=0.02)
+    assert rest["reg.q_AT"] > 100 * abs(rest["reg.q_PA"])     # the chamber drains to tank
+
+
+def test_regulator_valve_measuring_chamber_conserves_mass():
+    res = hn.simulate(hn.compile(regulator_bench(p_P=34e5)), 0.05, rtol=1e-10, atol=1e-12, n_points=5001)
+    assert res.final("reg.x") == pytest.approx((5e-5 * 33e5 - 29.0) / 16000.0, rel=1e-6)
+    total = res["reg.P.q"] + res["reg.A.q"] + res["reg.T.q"]
+    assert np.max(np.abs(total)) < 1e-12 * np.max(np.abs(res["reg.P.q"]))
+    # the measuring chamber fills from P as the spool moves +x, the spring chamber empties to T
+    assert np.max(np.abs(res["reg.P.q"] - res["reg.q_PA"] - 5e-5 * res["reg.v"])) < 1e-15
+    assert np.max(res["reg.v"]) > 0.01
+
+
+def test_regulator_valve_refuses_edges_that_can_never_open():
+    with pytest.raises(ParameterError, match=r"reg\.h_max.*never open"):
+        hn.compile(regulator_bench(h_max=1e-4))
+    with pytest.raises(ParameterError, match=r"reg\.u_AT.*never open"):
+        hn.compile(regulator_bench(l_R=2e-4))
+    with pytest.raises(ParameterError, match=r"reg\.eps_stop"):
+        hn.compile(regulator_bench(l_R=1e-3, u_AT=1e-4, eps_stop=2e-4))
+    with pytest.raises(ParameterError, match=r"reg\.m"):
+        hn.compile(regulator_bench(m=0.0))
+    with pytest.raises(ParameterError, match="geometry"):
+        RegulatorValve(geometry="square")
+    system = hn.compile(regulator_bench())
+    with pytest.raises(ParameterError, match=r"reg\.h_max"):
+        system.param_vector({"reg.u_PA": 5e-3})

@@ -51,35 +51,31 @@ Two deviations from the reference's equations, both optional or small:
 Sources of the values are tagged as in ``docs``: Table 6.2 of the thesis [F]; reconstructed [R];
 thesis text [T] (Table 2.1 clearance, the bulk modulus law).
 
-Circuit-local components (documented here because the component library has no equivalent):
+Components (all from :mod:`hydronet.components`):
 
-* :class:`StrokedVanePump` -- :class:`~hydronet.components.VariableDisplacementVanePump` with the
-  ring coordinate reversed (``e = e0 - x_S``), so that ``x_S`` is the actuator stroke of the
-  thesis; the library pump has ``e = e0 + s``.
-* :class:`RegulatorValve` -- a pressure-measuring spool (pressure against the spring, a rest stop
-  at ``x = 0`` and the land centred at ``x = l_R``); the library's ``SpoolBody`` and
-  ``PressureControlValve`` have the feedback pressure acting *with* the spring and the land at
-  ``x = 0``. The edge flows reuse the library's edge geometries (``edges.GEOMETRIES``).
-* :class:`PressureForce` -- a pressure acting on a flange without displacing fluid (the
-  reference's ``-A_S2*p_1`` term); the library's ``PistonVolume`` always carries its volume.
+* :class:`~hydronet.components.VariableDisplacementVanePump` with ``stroke=-1`` (``pump``), so that
+  the ring coordinate is the actuator stroke ``x_S`` (``e = e_max - x_S``); the cam ring body is the
+  ``Mass`` ``ring`` on its flange with spring, damper and stops (the separate parts keep the
+  actuator chamber, the line force and the variable paths composable; ``VaneCamRing`` is the
+  bundled equivalent).
+* :class:`~hydronet.components.RegulatorValve` (``regulator``): the pressure-measuring spool, the
+  line pressure on ``A_F`` against the spring, rest stop at ``x = 0``, land centred at ``x = l_R``
+  (component parameters ``m, d, c, F0, A_F, l_R`` = settings ``m_R, d_R, k_R, F_R0, A_R, l_R``).
+* :class:`~hydronet.components.PressureForce` (``line_force``): the line pressure on ``A_S2``
+  without displacing fluid (the reference's ``-A_S2*p_1`` term).
 """
 from __future__ import annotations
 
 import math
-from typing import Any, Iterable
 
 from ..circuit import Circuit
-from ..components import (ConstantForce, Damper, EndStop, Fixed, Fluid, Mass, Orifice, PistonVolume, Spring, Step,
-                          Tank, VariableDisplacementVanePump, VariableOrifice, Volume)
-from ..components.edges import GEOMETRIES
-from ..components.mechanics_extra import contact_damping, contact_force, contact_stiffness
-from ..components.valves import SpoolValve3Way
-from ..core import Component, Eq, Flange, HydraulicPort, Parameter, Variable, der
+from ..components import (ConstantForce, Damper, EndStop, Fixed, Fluid, Mass, Orifice, PistonVolume, PressureForce,
+                          RegulatorValve, Spring, Step, Tank, VariableDisplacementVanePump, VariableOrifice, Volume)
 from ..errors import ParameterError
 from ..util import suggest
 from .registry import register
 
-__all__ = ["vane_pump", "vane_pump_system", "StrokedVanePump", "RegulatorValve", "PressureForce", "VANE_PUMP_DEFAULTS",
+__all__ = ["vane_pump", "vane_pump_system", "VANE_PUMP_DEFAULTS",
            "VANE_PUMP_SYSTEM_DEFAULTS", "cracking_pressure", "system_pressure", "natural_frequency",
            "damping_ratio", "displacement", "ring_stroke_force", "regulated_start"]
 
@@ -167,204 +163,6 @@ def regulated_start(**overrides: float) -> dict[str, float]:
 
 
 # --------------------------------------------------------------------------------------------
-# circuit-local components
-
-
-class StrokedVanePump(VariableDisplacementVanePump):
-    """Translatory vane pump whose flange position is the actuator stroke ``x_S`` (reference section 6 [R]).
-
-    Circuit-local variant of :class:`~hydronet.components.VariableDisplacementVanePump`: the
-    eccentricity *decreases* with the flange position, ``e = e0 - x_S`` (``e0``: the full
-    eccentricity at ``x_S = 0``), so that the ring force on the flange is
-    ``+2*(p_out - p_in)*b*R*cos(delta)*sin(alpha)`` along +x_S (towards smaller eccentricity for
-    ``alpha > 0``). Delivered flow ``q = n*4*b*R*e*z*sin(pi/z) - C_leak*(p_out - p_in)/eta``.
-
-    Ports
-    -----
-    inlet, outlet : HydraulicPort
-        Suction and delivery.
-    flange : Flange
-        Cam ring (with the actuator); position ``x_S`` [m].
-
-    Parameters
-    ----------
-    b, R, z, e0, delta, alpha, n, C_leak : float
-        As for :class:`~hydronet.components.VariableDisplacementVanePump`; ``e0`` is the
-        eccentricity at ``x_S = 0`` [m].
-    """
-
-    def eccentricity(self) -> Any:
-        return self.e0 - self.flange.s
-
-    def equations(self) -> Iterable[Eq]:
-        # ring_force() is along +e, i.e. along -x_S; -flange.f is the force on the ring body
-        return [*self.pump_equations(), Eq(-self.flange.f, -self.ring_force())]
-
-
-class RegulatorValve(SpoolValve3Way):
-    """Passive pressure regulator of the vane pump (reference section 7 [R]).
-
-    A spool measures the line pressure ``P.p`` on the area ``A_R`` against a preloaded spring
-    (spring chamber vented to ``T``)::
-
-        m*x'' + d*x' + k*x + F0 = A_R*(P.p - T.p) + F_stop(x, x')                    (7.1)
-
-    It rests on the stop ``x = 0`` (preload ``F0``) below the cracking pressure ``F0/A_R`` and is
-    stopped again at ``x = l_R + h_max``. Its land, centred at ``x = l_R`` (the regulator channel
-    length), connects the actuator chamber ``A`` to the line ``P`` (edge 1 -> S, open for
-    ``x - l_R > u_PA``) or to tank ``T`` (edge S -> T, open for ``x - l_R < -u_AT``), with the flow
-    laws of the chosen edge geometry (reference 2.2-2.5) and, by default, the thesis leakage.
-    ``h_max`` must leave the notches room to open fully (``h_max - u_PA > b4``), or the regulator
-    saturates on its upper stop while the pump still delivers into the line.
-    Port flows: ``P.q = q_PA + A_R*x'`` (the measuring chamber fills from the line),
-    ``A.q = q_AT - q_PA``, ``T.q = -q_AT - A_R*x'`` (the spring chamber empties to tank).
-
-    Ports
-    -----
-    P, A, T : HydraulicPort
-        Line (measured pressure and supply edge), actuator chamber, tank.
-
-    Parameters
-    ----------
-    m : float
-        Spool mass [kg], > 0, default 0.015 (Table 6.2 [F]).
-    d : float
-        Viscous damping [N s/m], >= 0, default 20 (Table 6.2 [F]).
-    k : float
-        Spring stiffness [N/m], > 0, default 16000 (Table 6.2 [F]).
-    F0 : float
-        Spring preload at the rest stop [N], default 29 (Table 6.2 [F]).
-    A_R : float
-        Measuring area [m^2], > 0, default 5e-5 (Table 6.2 [F]).
-    l_R : float
-        Spool travel from the rest stop to the centre of the land [m], > 0, default 0.0082
-        (Table 6.2 "regulator channel length" [F], read as this travel [R]).
-    u_PA, u_AT : float
-        Overlaps of the edges 1 -> S and S -> T [m], >= 0, default 2.4e-4 (Table 6.2 range [F]).
-    h_max : float
-        Travel beyond the land centre to the upper stop [m], > u_PA, default 3e-3 [R].
-    f_stop, zeta_stop, eps_stop : float
-        Contact frequency [Hz] (2000), damping ratio (0.7) and smoothing width [m] (1e-6) of the
-        stops (penalty contact of :mod:`hydronet.components.mechanics_extra`).
-    D, dr, ecc, dp_t, ... : float
-        Edge geometry as for :class:`~hydronet.components.SpoolValve3Way`; defaults here: bore
-        ``D = sqrt(4*A_R/pi)`` = 7.98 mm [R]; clearance ``dr = 15e-6`` m, notches ``n_N = 4``,
-        ``a4 = b4 = 2e-3`` m (Table 2.1 [T]).
-
-    Other Parameters
-    ----------------
-    geometry : {"rectangular", "triangular", "circular"}
-        Constructor option, default "triangular" [R] (the thesis finds the rectangular edge the
-        least stable, reference section 4).
-    leakage : bool
-        Constructor option, default True.
-    x, v : float
-        Variables (states): spool position ``x_R`` [m] and velocity [m/s].
-    q_PA, q_AT : float
-        Variables: the edge flows ``Q_1S`` and ``Q_ST`` [m^3/s].
-    """
-
-    options = {"geometry": GEOMETRIES}
-    defaults = {"geometry": "triangular"}
-    prefer_states = ("x", "v")
-    m = Parameter(0.015, "kg", positive=True, description="spool mass")
-    d = Parameter(20.0, "N*s/m", bounds=(0.0, None), description="viscous damping")
-    k = Parameter(16000.0, "N/m", positive=True, description="spring stiffness")
-    F0 = Parameter(29.0, "N", description="spring preload at the rest stop x = 0")
-    A_R = Parameter(5e-5, "m^2", positive=True, description="measuring area (line pressure pushes +x)")
-    l_R = Parameter(0.0082, "m", positive=True, description="travel from the rest stop to the land centre")
-    u_PA = Parameter(2.4e-4, "m", bounds=(0.0, None), description="overlap of the edge line -> chamber")
-    u_AT = Parameter(2.4e-4, "m", bounds=(0.0, None), description="overlap of the edge chamber -> tank")
-    h_max = Parameter(3e-3, "m", positive=True, description="travel beyond the land centre to the upper stop")
-    D = Parameter(math.sqrt(4 * 5e-5 / math.pi), "m", positive=True, description="bore diameter")
-    f_stop = Parameter(2000.0, "Hz", positive=True, description="contact frequency on the stops")
-    zeta_stop = Parameter(0.7, "1", bounds=(0.0, None), description="damping ratio in contact")
-    eps_stop = Parameter(1e-6, "m", positive=True, description="contact smoothing width")
-    x = Variable(0.0, nominal=1e-2, unit="m", description="spool position x_R")
-    v = Variable(0.0, nominal=0.1, unit="m/s", description="spool velocity")
-
-    def spool_position(self) -> Any:
-        """Coordinate of the land, ``x_R - l_R`` [m] (0: land centred on the channel)."""
-        return self.x - self.l_R
-
-    def stop_force(self) -> Any:
-        """Force of the rest stop (x = 0) and the upper stop (x = l_R + h_max) on the spool [N]."""
-        k = contact_stiffness(self.m, self.f_stop)
-        dc = contact_damping(self.m, self.f_stop, self.zeta_stop)
-        rest = contact_force(-self.x, -self.v, k, dc, self.eps_stop)
-        upper = contact_force(self.x - self.l_R - self.h_max, self.v, k, dc, self.eps_stop)
-        return rest - upper
-
-    def measuring_force(self) -> Any:
-        """Line pressure force on the measuring area, ``A_R*(P.p - T.p)`` [N] (+x)."""
-        return self.A_R * (self.P.p - self.T.p)
-
-    def check(self, values: dict[str, float]) -> None:
-        super().check(values)
-        if values["u_PA"] >= values["h_max"]:
-            self.refuse("h_max", f"travel {values['h_max']!r} m beyond the land centre does not exceed the "
-                                 f"overlap u_PA = {values['u_PA']!r} m: the edge line -> chamber can never open")
-        if values["u_AT"] >= values["l_R"]:
-            self.refuse("u_AT", f"overlap {values['u_AT']!r} m is not less than l_R = {values['l_R']!r} m: "
-                                "the chamber would never drain to tank")
-        if values["eps_stop"] > 0.1 * values["l_R"]:
-            self.refuse("eps_stop", f"smoothing width {values['eps_stop']!r} m is more than a tenth of l_R")
-
-    def equations(self) -> Iterable[Eq]:
-        s = self.spool_position()
-        P, A, T = self.P, self.A, self.T
-        force = self.measuring_force() - self.F0 - self.k * self.x - self.d * self.v + self.stop_force()
-        return [Eq(self.q_PA, self.edge_flow(s, P.p, A.p, self.u_PA, 1)),
-                Eq(self.q_AT, self.edge_flow(s, A.p, T.p, self.u_AT, -1)),
-                Eq(P.q, self.q_PA + self.A_R * self.v),
-                Eq(A.q, self.q_AT - self.q_PA),
-                Eq(T.q, -self.q_AT - self.A_R * self.v),
-                Eq(der(self.x), self.v),
-                Eq(self.m * der(self.v), force)]
-
-
-class PressureForce(Component):
-    """A pressure pushing on a flange through an area, without displacing fluid (reference section 7 [R]).
-
-    Force on the body ``direction*A*port.p`` along +s (absolute pressure, as
-    :class:`~hydronet.components.PistonVolume`), ``port.q = 0``. It is the reference's ``-A_S2*p_1``
-    term of eq. (7.2) when the line equation (7.3) leaves out the displacement ``A_S2*x_S'``; a
-    :class:`~hydronet.components.PistonVolume` on the line gives the mass-conserving alternative.
-
-    Ports
-    -----
-    port : HydraulicPort
-        Where the pressure is taken (no flow).
-    flange : Flange
-        The body pushed.
-
-    Parameters
-    ----------
-    A : float
-        Area [m^2], > 0, default 1e-4.
-
-    Other Parameters
-    ----------------
-    direction : {1, -1}
-        Constructor option: +1 the pressure pushes +s, -1 (default) it pushes -s.
-    """
-
-    port = HydraulicPort("pressure tap (no flow)")
-    flange = Flange("pushed body")
-    A = Parameter(1e-4, "m^2", positive=True, description="area")
-
-    def __init__(self, *, direction: int = -1, **kwargs: Any) -> None:
-        if direction not in (1, -1):
-            raise ParameterError(f"PressureForce: direction must be +1 or -1, got {direction!r}")
-        self.direction = direction
-        super().__init__(**kwargs)
-
-    def equations(self) -> Iterable[Eq]:
-        # -flange.f is the force on the connected body (node sum)
-        return [Eq(self.port.q, 0), Eq(-self.flange.f, self.direction * self.A * self.port.p)]
-
-
-# --------------------------------------------------------------------------------------------
 # defaults
 
 _RPM = 1.0 / 60.0
@@ -435,8 +233,8 @@ def _values(name: str, table: dict, overrides: dict) -> dict[str, float]:
 
 def _ring(c: Circuit, v: dict[str, float]):
     """Pump, cam ring mass, actuator spring, damper and end stops (x_S in [0, e_max]); returns (pump, ring)."""
-    pump = c.add("pump", StrokedVanePump(n=v["n"], b=v["b"], R=v["R"], z=v["z"], e0=v["e_max"], delta=v["delta"],
-                                         alpha=v["alpha"], C_leak=v["C_leak"]))
+    pump = c.add("pump", VariableDisplacementVanePump(stroke=-1, n=v["n"], b=v["b"], R=v["R"], z=v["z"], e0=v["e_max"],
+                                                      delta=v["delta"], alpha=v["alpha"], C_leak=v["C_leak"]))
     ring = c.add("ring", Mass(m=v["m_PS"]))
     housing = c.add("housing", Fixed())
     spring = c.add("ring_spring", Spring(c=v["k_S"], F0=v["F_S0"]))
@@ -577,7 +375,7 @@ def vane_pump_system(load: str = "step", geometry: str = "triangular", leakage: 
     vent = c.add("vent", ConstantForce(F=-(v["A_S1"] - v["A_S2"]) * v["p_T"]))
     edge = {"triangular": dict(a4=v["a4"], b4=v["b4"], n_N=v["n_N"]), "circular": dict(n_N=v["n_N"])}.get(geometry, {})
     reg = c.add("regulator", RegulatorValve(
-        geometry=geometry, leakage=leakage, m=v["m_R"], d=v["d_R"], k=v["k_R"], F0=v["F_R0"], A_R=v["A_R"],
+        geometry=geometry, leakage=leakage, m=v["m_R"], d=v["d_R"], c=v["k_R"], F0=v["F_R0"], A_F=v["A_R"],
         l_R=v["l_R"], u_PA=v["u"], u_AT=v["u"], h_max=v["h_max"], dr=v["dr"],
         D=math.sqrt(4.0 * v["A_R"] / math.pi), **edge))
     c.connect(ring.a, chamber.flange, vent.flange)

@@ -28,3 +28,9 @@ __all__ += ["Clutch", "CircularEdge", "RectangularEdge", "TriangularEdge", "Indu
 from .control import PI, Feedback, FirstOrder, Integrator, LimPI
 
 __all__ += ["Integrator", "FirstOrder", "Feedback", "PI", "LimPI"]
+
+from .mechanics_extra import PressureForce
+from .pumps import VaneCamRing
+from .valves import RegulatorValve
+
+__all__ += ["PressureForce", "VaneCamRing", "RegulatorValve"]

@@ -1,4 +1,5 @@
-"""Contact and sensing for 1-D translational mechanics: end stops and position/velocity/force sensors.
+"""Contact and sensing for 1-D translational mechanics: end stops, position/velocity/force sensors
+and a pressure force on a flange.
 
 The contact law is shared by every component with stops (``EndStop``, ``SpoolBody``,
 ``PressureControlValve``, ``Clutch``): a penalty spring with damping only while penetrating, C1
@@ -12,12 +13,13 @@ from typing import Any, Iterable
 
 import casadi as ca
 
-from ..core import Component, Eq, Flange, Parameter, RealOutput, der
+from ..core import Component, Eq, Flange, HydraulicPort, Parameter, RealOutput, der
+from ..errors import ParameterError
 from .base import FlangeTwoPort
 
 __all__ = ["smooth_ramp", "smooth_unit_step", "clip_negative", "contact_force", "contact_stiffness", "contact_damping",
            "StopParameters",
-           "EndStop", "PositionSensor", "VelocitySensor", "ForceSensor"]
+           "EndStop", "PositionSensor", "VelocitySensor", "ForceSensor", "PressureForce"]
 
 
 def smooth_unit_step(x: Any, eps: Any) -> Any:
@@ -216,3 +218,50 @@ class ForceSensor(FlangeTwoPort):
 
     def equations(self) -> Iterable[Eq]:
         return [*super().equations(), Eq(self.f, self.b.f)]
+
+
+class PressureForce(Component):
+    """A pressure pushing on a flange through an area, without displacing fluid (reference section 7 [R]).
+
+    Force on the body along +s and no flow::
+
+        F = direction*A*port.p,    port.q = 0
+
+    (absolute pressure, as :class:`~hydronet.components.PistonVolume`; a constant force of the
+    surrounding pressure, :class:`~hydronet.components.ConstantForce`, makes it relative). It is a
+    pressure tap on a piston whose swept volume is negligible against the volume at ``port``, e.g.
+    the vane pump reference's ``-A_S2*p_1`` term of eq. (7.2) with the line equation (7.3) leaving
+    out the displacement ``A_S2*x_S'``; a :class:`~hydronet.components.PistonVolume` gives the
+    mass-conserving alternative.
+
+    Ports
+    -----
+    port : HydraulicPort
+        Where the pressure is taken (no flow).
+    flange : Flange
+        The body pushed.
+
+    Parameters
+    ----------
+    A : float
+        Area [m^2], > 0, default 1e-4.
+
+    Other Parameters
+    ----------------
+    direction : {1, -1}
+        Constructor option: +1 (default) the pressure pushes towards +s, -1 towards -s.
+    """
+
+    port = HydraulicPort("pressure tap (no flow)")
+    flange = Flange("pushed body")
+    A = Parameter(1e-4, "m^2", positive=True, description="area")
+
+    def __init__(self, *, direction: int = 1, **kwargs: Any) -> None:
+        if isinstance(direction, bool) or direction not in (1, -1):
+            raise ParameterError(f"PressureForce: direction must be +1 or -1, got {direction!r}")
+        self.direction = int(direction)
+        super().__init__(**kwargs)
+
+    def equations(self) -> Iterable[Eq]:
+        # -flange.f is the force on the connected body (node sum)
+        return [Eq(self.port.q, 0), Eq(-self.flange.f, self.direction * self.A * self.port.p)]

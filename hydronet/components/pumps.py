@@ -7,10 +7,12 @@ from typing import Any, Iterable
 
 import casadi as ca
 
-from ..core import Component, Eq, Flange, HydraulicPort, Parameter
+from ..core import Component, Eq, Flange, HydraulicPort, Parameter, Variable, der
+from ..errors import ParameterError
+from .mechanics_extra import contact_damping, contact_force, contact_stiffness
 from .resistances import require_viscosity
 
-__all__ = ["FixedDisplacementPump", "VariableDisplacementVanePump", "vane_displacement"]
+__all__ = ["FixedDisplacementPump", "VariableDisplacementVanePump", "VaneCamRing", "vane_displacement"]
 
 
 def vane_displacement(b: Any, R: Any, e: Any, z: Any) -> Any:
@@ -100,24 +102,34 @@ class FixedDisplacementPump(_DisplacementPump):
 class VariableDisplacementVanePump(_DisplacementPump):
     """Translatory variable-displacement vane pump with its cam ring on a flange (reference section 6 [R]).
 
-    Eccentricity ``e = e0 + s`` (``s``: flange position), displacement
+    Eccentricity ``e = e0 + stroke*s`` (``s``: flange position, ``stroke`` = +1 or -1), displacement
     ``V_g(e) = 4*b*R*e*z*sin(pi/z)``, delivered flow ``q = n*V_g(e) - C_leak*(p_out - p_in)/eta``.
     The pressures on the inner ring surface push the ring along the stroke axis with
 
-        F = -2*(p_out - p_in)*b*R*cos(delta)*sin(alpha)     (in +e direction)
+        F_e = -2*(p_out - p_in)*b*R*cos(delta)*sin(alpha)     (in +e direction)
 
     the stroke component of ``p*b*R*[sin th2 - sin th1, ...]`` for a delivery arc from
     ``th1 = delta + alpha`` to ``th2 = pi - delta + alpha`` (angles from the stroke axis; the
     suction arc opposite at ``p_in``); ``alpha`` is the port-plate rotation, ``alpha > 0`` pushes
-    towards smaller eccentricity (direct pressure compensation). The ring mass, its spring and
-    actuator are separate components on ``flange`` (thesis: cam ring and actuator move as one mass).
+    towards smaller eccentricity (direct pressure compensation). On the flange (along +s) the
+    pump exerts ``stroke*F_e``.
+
+    ``stroke=-1`` makes ``s`` the actuator stroke of the thesis, ``x_S = e0 - e`` (the ring held by
+    its spring at full eccentricity ``e0`` at ``x_S = 0``, pushed by the pressures towards
+    ``x_S = e0``, zero displacement).
+
+    The cam ring *is* the body on ``flange``: its mass, spring, damper, end stops and actuator
+    pistons are the separate components connected there (thesis: cam ring and actuator move as one
+    mass), so that actuator chambers (:class:`PistonVolume`), :class:`PressureForce` and sensors
+    compose freely. :class:`VaneCamRing` bundles the pump with the ring mass, spring, damper and
+    stops in one component.
 
     Ports
     -----
     inlet, outlet : HydraulicPort
         Suction and delivery.
     flange : Flange
-        Cam ring; position ``s`` [m] adds to the eccentricity.
+        Cam ring; position ``s`` [m], ``e = e0 + stroke*s``.
 
     Parameters
     ----------
@@ -136,6 +148,11 @@ class VariableDisplacementVanePump(_DisplacementPump):
     n, C_leak : float
         Speed [rev/s] (default 50) and leakage coefficient [m^3] (default 1e-14), as for
         :class:`FixedDisplacementPump`.
+
+    Other Parameters
+    ----------------
+    stroke : {1, -1}
+        Constructor option, default +1: +1 the eccentricity grows with ``s``, -1 it shrinks.
     """
 
     flange = Flange("cam ring")
@@ -146,8 +163,15 @@ class VariableDisplacementVanePump(_DisplacementPump):
     delta = Parameter(0.3, "rad", description="angle from the stroke axis to the delivery arc ends")
     alpha = Parameter(0.0, "rad", description="port plate rotation")
 
+    def __init__(self, *, stroke: int = 1, **kwargs: Any) -> None:
+        if isinstance(stroke, bool) or stroke not in (1, -1):
+            raise ParameterError(f"{type(self).__name__}: stroke must be +1 or -1, got {stroke!r}")
+        self.stroke = int(stroke)
+        super().__init__(**kwargs)
+
     def eccentricity(self) -> Any:
-        return self.e0 + self.flange.s
+        """Eccentricity ``e0 + stroke*flange.s`` [m]."""
+        return self.e0 + self.stroke * self.flange.s
 
     def displacement(self) -> Any:
         return vane_displacement(self.b, self.R, self.eccentricity(), self.z)
@@ -165,5 +189,99 @@ class VariableDisplacementVanePump(_DisplacementPump):
                               f"R = {values['R']!r} m")
 
     def equations(self) -> Iterable[Eq]:
-        # -flange.f is the force on the ring's body (node sum)
-        return [*self.pump_equations(), Eq(-self.flange.f, self.ring_force())]
+        # -flange.f is the force on the ring's body (node sum); +e is stroke*(+s)
+        return [*self.pump_equations(), Eq(-self.flange.f, self.stroke * self.ring_force())]
+
+
+class VaneCamRing(VariableDisplacementVanePump):
+    """Vane pump with its cam ring as one body: ring mass, spring with preload, damper and end stops
+    (thesis chapter 5, reference section 6 [R]).
+
+    The pump of :class:`VariableDisplacementVanePump` (``e = e0 + stroke*s``) whose ring (with the
+    actuator piston, one mass ``m``) is held at full eccentricity ``e0`` by a spring (preload
+    ``F0`` at ``s = 0``, stiffness ``c``) and stopped at ``e = e0`` and ``e = e_min``::
+
+        s' = v
+        m*v' = stroke*(F_e + F0 + c*(e0 - e)) - d*v + F_stop + flange.f
+        F_e = -2*(p_out - p_in)*b*R*cos(delta)*sin(alpha)            (along +e)
+
+    ``F_stop``: the penalty stops of :func:`~hydronet.components.mechanics_extra.contact_force`
+    (stiffness ``m*(2*pi*f_stop)^2``) at the two ends of the travel; ``flange.f``: the force of
+    what is connected at ``flange`` (actuator chambers, :class:`PressureForce`), as on a
+    :class:`Mass`. Equivalent to ``VariableDisplacementVanePump`` + ``Mass`` + ``Spring`` +
+    ``Damper`` + ``EndStop`` on one flange (the ``vane_pump`` circuit's assembly), in one component
+    with states ``flange.s`` and ``v``.
+
+    Ports
+    -----
+    inlet, outlet : HydraulicPort
+        Suction and delivery.
+    flange : Flange
+        Cam ring; position ``s`` [m] (``e = e0 + stroke*s``), takes external forces.
+
+    Parameters
+    ----------
+    b, R, z, e0, delta, alpha, n, C_leak : float
+        Pump geometry, speed and leakage, as for :class:`VariableDisplacementVanePump`
+        (``e0``: full eccentricity at ``s = 0`` [m], default 3e-3, > e_min).
+    m : float
+        Ring and actuator mass [kg], > 0, default 0.32 (Table 6.2 [F]).
+    d : float
+        Viscous damping [N s/m], >= 0, default 10 (Table 6.2 [F]).
+    c : float
+        Spring stiffness [N/m], >= 0, default 5000 (Table 6.2 [F]).
+    F0 : float
+        Spring preload at ``s = 0`` [N], towards larger eccentricity, default 25 (Table 6.2 [F]).
+    e_min : float
+        Eccentricity at the second stop [m], < e0, default 0 (zero displacement).
+    f_stop, zeta_stop, eps_stop : float
+        Contact frequency [Hz] (2000), damping ratio (0.7) and smoothing width [m] (1e-6) of the stops.
+
+    Other Parameters
+    ----------------
+    stroke : {1, -1}
+        Constructor option, default -1 (``s`` is the actuator stroke ``e0 - e`` of the thesis).
+    v : float
+        Variable (state): ring velocity [m/s].
+    """
+
+    prefer_states = ("flange.s", "v")
+    e0 = Parameter(3e-3, "m", positive=True, description="full eccentricity, at flange position 0")
+    m = Parameter(0.32, "kg", positive=True, description="ring and actuator mass")
+    d = Parameter(10.0, "N*s/m", bounds=(0.0, None), description="viscous damping")
+    c = Parameter(5000.0, "N/m", bounds=(0.0, None), description="spring stiffness")
+    F0 = Parameter(25.0, "N", description="spring preload at s = 0, towards larger eccentricity")
+    e_min = Parameter(0.0, "m", description="eccentricity at the second stop")
+    f_stop = Parameter(2000.0, "Hz", positive=True, description="contact frequency on the stops")
+    zeta_stop = Parameter(0.7, "1", bounds=(0.0, None), description="damping ratio in contact")
+    eps_stop = Parameter(1e-6, "m", positive=True, description="contact smoothing width")
+    v = Variable(0.0, nominal=0.1, unit="m/s", description="ring velocity")
+
+    def __init__(self, *, stroke: int = -1, **kwargs: Any) -> None:
+        super().__init__(stroke=stroke, **kwargs)
+
+    def stop_force(self) -> Any:
+        """Force of the stops at ``e = e0`` and ``e = e_min`` on the ring along +s [N]."""
+        k = contact_stiffness(self.m, self.f_stop)
+        dc = contact_damping(self.m, self.f_stop, self.zeta_stop)
+        e = self.eccentricity()
+        e_rate = self.stroke * self.v
+        # penetration beyond full eccentricity pushes towards -e, below e_min towards +e
+        full = contact_force(e - self.e0, e_rate, k, dc, self.eps_stop)
+        empty = contact_force(self.e_min - e, -e_rate, k, dc, self.eps_stop)
+        return self.stroke * (empty - full)
+
+    def check(self, values: dict[str, float]) -> None:
+        super().check(values)
+        if not values["e_min"] < values["e0"]:
+            self.refuse("e_min", f"must be below the full eccentricity e0 = {values['e0']!r} m, "
+                                 f"got {values['e_min']!r} m")
+        elif values["eps_stop"] > 0.1 * (values["e0"] - values["e_min"]):
+            self.refuse("eps_stop", f"smoothing width {values['eps_stop']!r} m is more than a tenth of the "
+                                    f"travel e0 - e_min = {values['e0'] - values['e_min']!r} m")
+
+    def equations(self) -> Iterable[Eq]:
+        e = self.eccentricity()
+        force = (self.stroke * (self.ring_force() + self.F0 + self.c * (self.e0 - e)) - self.d * self.v
+                 + self.stop_force() + self.flange.f)
+        return [*self.pump_equations(), Eq(der(self.flange.s), self.v), Eq(self.m * der(self.v), force)]

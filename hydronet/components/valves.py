@@ -1,37 +1,46 @@
 """Valves: spool body, three-way spool valve, direct-acting pressure control valve (reference section 4),
-check and relief valves.
+pressure regulator valve (reference section 7), check and relief valves.
 
 The spool valves are single components built from the edge geometries of
 :mod:`hydronet.components.edges` (one flow law per edge, reference 2.5), so that one component knows
 both overlaps and the stroke and can refuse a valve that can never open.
 
 Sign convention of the spool valves: the supply edge P -> A opens with +x (at ``x = u_PA``), the
-tank edge A -> T with -x (at ``x = -u_AT``); between them both are covered (overlap).
+tank edge A -> T with -x (at ``x = -u_AT``); between them both are covered (overlap). The
+feedback pressure of ``SpoolBody`` and ``PressureControlValve`` pushes *with* the spring (towards
+-x, closing P -> A: a reducing valve); that of ``RegulatorValve`` pushes *against* it (towards +x,
+opening P -> A as the pressure rises).
 """
 from __future__ import annotations
 
+import math
 from typing import Any, Iterable
 
 from ..core import Component, Eq, Flange, HydraulicPort, Parameter, RealInput, Variable, der
 from . import edge_laws
 from .base import HydraulicTwoPort
 from .edges import GEOMETRIES, POSITIONS, Configurable, leakage_flag
-from .mechanics_extra import StopParameters, smooth_unit_step
+from .mechanics_extra import StopParameters, contact_damping, contact_force, contact_stiffness, smooth_unit_step
 
-__all__ = ["SpoolBody", "SpoolValve3Way", "PressureControlValve", "CheckValve", "ReliefValve"]
+__all__ = ["SpoolBody", "SpoolValve3Way", "PressureControlValve", "RegulatorValve", "CheckValve", "ReliefValve"]
 
 
 # --------------------------------------------------------------------------------------------
-# spool dynamics (shared by SpoolBody and PressureControlValve)
+# spool dynamics (shared by SpoolBody, PressureControlValve and RegulatorValve)
 
 
-class SpoolDynamics(StopParameters):
-    """Mixin: spool mass with spring, preload, viscous damping, smooth end stops and a feedback area.
+class SpoolSpring:
+    """Mixin: spool mass with spring, preload, viscous damping and a feedback area.
 
-    ``m*v' = F_applied - A_F*dp_F - F0 - c*x - d*v + F_stop(x, v)``, ``x' = v``: the spring (preload
-    ``F0`` at ``x = 0``) and the feedback pressure ``dp_F`` on ``A_F`` push towards -x.
+    The class it is mixed into gives the stops, ``stop_force(x, v)`` (force along +x [N]).
+
+    ``m*v' = F_applied + feedback_sign*A_F*dp_F - F0 - c*x - d*v + F_stop(x, v)``, ``x' = v``: the
+    spring (preload ``F0`` at ``x = 0``) pushes towards -x, the feedback pressure ``dp_F`` on ``A_F``
+    with it (``feedback_sign = -1``) or against it (``+1``).
     """
 
+    #: -1: the feedback pressure pushes towards -x (with the spring); +1: towards +x
+    feedback_sign = -1
     m = Parameter(0.01, "kg", positive=True, description="spool mass")
     d = Parameter(10.0, "N*s/m", bounds=(0.0, None), description="viscous damping")
     c = Parameter(5000.0, "N/m", bounds=(0.0, None), description="spring stiffness")
@@ -41,10 +50,19 @@ class SpoolDynamics(StopParameters):
     def stop_mass(self) -> Any:
         return self.m
 
+    def feedback_force(self, dp_feedback: Any) -> Any:
+        """Force of the feedback pressure on the spool along +x [N]."""
+        return self.feedback_sign * self.A_F * dp_feedback
+
     def spool_equations(self, x: Any, v: Any, f_applied: Any, dp_feedback: Any) -> list[Eq]:
-        force = (f_applied - self.A_F * dp_feedback - self.F0 - self.c * x - self.d * v
+        force = (f_applied + self.feedback_force(dp_feedback) - self.F0 - self.c * x - self.d * v
                  + self.stop_force(x, v))
         return [Eq(der(x), v), Eq(self.m * der(v), force)]
+
+
+class SpoolDynamics(SpoolSpring, StopParameters):
+    """Mixin: :class:`SpoolSpring` with two smooth end stops at ``x_min`` and ``x_max``; the feedback
+    pressure pushes towards -x (with the spring)."""
 
 
 class SpoolBody(SpoolDynamics, Component):
@@ -160,9 +178,9 @@ class SpoolValve3Way(Configurable, Component):
         self.leakage = leakage_flag(type(self).__name__, leakage)
         super().__init__(**kwargs)
 
-    def chamber_flows(self) -> tuple[Any, Any]:
-        """Extra flows into the valve at A and T from spool chambers (none here)."""
-        return 0.0, 0.0
+    def chamber_flows(self) -> tuple[Any, Any, Any]:
+        """Extra flows into the valve at P, A and T from spool chambers (none here)."""
+        return 0.0, 0.0, 0.0
 
     def check(self, values: dict[str, float]) -> None:
         self.check_geometry(values)
@@ -170,10 +188,10 @@ class SpoolValve3Way(Configurable, Component):
     def equations(self) -> Iterable[Eq]:
         x = self.spool_position()
         P, A, T = self.P, self.A, self.T
-        qa, qt = self.chamber_flows()
+        qp, qa, qt = self.chamber_flows()
         return [Eq(self.q_PA, self.edge_flow(x, P.p, A.p, self.u_PA, 1)),
                 Eq(self.q_AT, self.edge_flow(x, A.p, T.p, self.u_AT, -1)),
-                Eq(P.q, self.q_PA),
+                Eq(P.q, self.q_PA + qp),
                 Eq(A.q, self.q_AT - self.q_PA + qa),
                 Eq(T.q, -self.q_AT + qt),
                 *self.position_equations()]
@@ -265,8 +283,8 @@ class PressureControlValve(SpoolDynamics, SpoolValve3Way):
     def position_equations(self) -> list[Eq]:
         return self.spool_equations(self.x, self.v, self.solenoid_force(), self.A.p - self.T.p)
 
-    def chamber_flows(self) -> tuple[Any, Any]:
-        return -self.A_F * self.v, self.A_F * self.v
+    def chamber_flows(self) -> tuple[Any, Any, Any]:
+        return 0.0, -self.A_F * self.v, self.A_F * self.v
 
     def check(self, values: dict[str, float]) -> None:
         super().check(values)
@@ -277,6 +295,124 @@ class PressureControlValve(SpoolDynamics, SpoolValve3Way):
         if values["u_AT"] >= -values["x_min"]:
             self.refuse("u_AT", f"overlap {values['u_AT']!r} m is not less than the stroke -x_min = "
                                 f"{-values['x_min']!r} m: the tank edge can never open")
+
+
+class RegulatorValve(SpoolSpring, SpoolValve3Way):
+    """Pressure regulator valve: the measured pressure opens the supply edge against the spring
+    (reference section 7 [R], the vane pump's passive regulator).
+
+    A three-way spool valve (see :class:`SpoolValve3Way`) whose spool measures the supply pressure
+    ``P.p`` on the area ``A_F`` against a preloaded spring (spring chamber vented to ``T``)::
+
+        m*x'' + d*x' + c*x + F0 = A_F*(P.p - T.p) + F_stop(x, x')                    (7.1)
+
+    It rests on the stop ``x = 0`` (preload ``F0``) below the cracking pressure ``F0/A_F`` and is
+    stopped again at ``x = l_R + h_max``. Its land, centred at ``x = l_R`` (the regulator channel
+    length), connects ``A`` to the supply ``P`` (edge P -> A, open for ``x - l_R > u_PA``) or to
+    tank ``T`` (edge A -> T, open for ``x - l_R < -u_AT``), with the flow laws of the chosen edge
+    geometry (reference 2.2-2.5) and, by default, the thesis leakage. In equilibrium on the land
+    ``P.p - T.p = (F0 + c*x)/A_F``: the valve regulates ``P`` near ``(F0 + c*l_R)/A_F`` by
+    feeding (or draining) an actuator chamber at ``A`` that reduces the supply (the vane pump's
+    stroke piston). Unlike :class:`PressureControlValve` (the controlled pressure ``A`` pushes
+    *with* the spring and closes its supply edge), a rising pressure opens P -> A.
+    Port flows: ``P.q = q_PA + A_F*x'`` (the measuring chamber fills from the supply),
+    ``A.q = q_AT - q_PA``, ``T.q = -q_AT - A_F*x'`` (the spring chamber empties to tank).
+
+    Ports
+    -----
+    P, A, T : HydraulicPort
+        Supply (measured pressure), actuator chamber (controlled consumer), tank.
+
+    Parameters
+    ----------
+    m : float
+        Spool mass [kg], > 0, default 0.015 (Table 6.2 [F]).
+    d : float
+        Viscous damping [N s/m], >= 0, default 20 (Table 6.2 [F]).
+    c : float
+        Spring stiffness [N/m], >= 0, default 16000 (Table 6.2 [F]).
+    F0 : float
+        Spring preload at the rest stop ``x = 0`` [N], default 29 (Table 6.2 [F]).
+    A_F : float
+        Measuring area [m^2], >= 0, default 5e-5 (Table 6.2 [F]); the pressure pushes towards +x.
+    l_R : float
+        Spool travel from the rest stop to the centre of the land [m], > 0, default 0.0082
+        (Table 6.2 "regulator channel length" [F], read as this travel [R]).
+    h_max : float
+        Travel beyond the land centre to the upper stop [m], > u_PA, default 3e-3 [R]; it must leave
+        the notches room to open fully, or the valve saturates on its stop.
+    u_PA, u_AT : float
+        Overlaps of the edges P -> A and A -> T [m], >= 0, default 2.4e-4 (Table 6.2 range [F]);
+        ``u_AT < l_R``.
+    f_stop, zeta_stop, eps_stop : float
+        Contact frequency [Hz] (2000), damping ratio (0.7) and smoothing width [m] (1e-6, at most a
+        tenth of ``l_R``) of the stops (penalty contact of :mod:`hydronet.components.mechanics_extra`).
+    D, a4, b4, n_N, r, dr, ecc, dp_t : float
+        Edge geometry as for :class:`SpoolValve3Way` (Table 2.1 defaults [T]); the bore defaults
+        to ``D = sqrt(4*A_F/pi)`` = 7.98 mm [R].
+
+    Other Parameters
+    ----------------
+    geometry : {"rectangular", "triangular", "circular"}
+        Constructor option, default "triangular" [R] (the thesis finds the rectangular edge the
+        least stable, reference section 4).
+    leakage : bool
+        Constructor option, default True.
+    x, v : float
+        Variables (states): spool position [m] and velocity [m/s].
+    q_PA, q_AT : float
+        Variables: edge flows [m^3/s].
+    """
+
+    options = {"geometry": GEOMETRIES}
+    defaults = {"geometry": "triangular"}
+    prefer_states = ("x", "v")
+    feedback_sign = 1
+    m = Parameter(0.015, "kg", positive=True, description="spool mass")
+    d = Parameter(20.0, "N*s/m", bounds=(0.0, None), description="viscous damping")
+    c = Parameter(16000.0, "N/m", bounds=(0.0, None), description="spring stiffness")
+    F0 = Parameter(29.0, "N", description="spring preload at the rest stop x = 0 (pushes towards -x)")
+    A_F = Parameter(5e-5, "m^2", bounds=(0.0, None), description="measuring area (pressure pushes towards +x)")
+    l_R = Parameter(0.0082, "m", positive=True, description="travel from the rest stop to the land centre")
+    h_max = Parameter(3e-3, "m", positive=True, description="travel beyond the land centre to the upper stop")
+    u_PA = Parameter(2.4e-4, "m", bounds=(0.0, None), description="overlap of the edge P -> A")
+    u_AT = Parameter(2.4e-4, "m", bounds=(0.0, None), description="overlap of the edge A -> T")
+    D = Parameter(math.sqrt(4 * 5e-5 / math.pi), "m", positive=True, description="bore diameter")
+    f_stop = Parameter(2000.0, "Hz", positive=True, description="contact frequency on the stops")
+    zeta_stop = Parameter(0.7, "1", bounds=(0.0, None), description="damping ratio in contact")
+    eps_stop = Parameter(1e-6, "m", positive=True, description="contact smoothing width")
+    x = Variable(0.0, nominal=1e-2, unit="m", description="spool position")
+    v = Variable(0.0, nominal=0.1, unit="m/s", description="spool velocity")
+
+    def spool_position(self) -> Any:
+        """Coordinate of the land, ``x - l_R`` [m] (0: land centred on the channel)."""
+        return self.x - self.l_R
+
+    def stop_force(self, x: Any, v: Any) -> Any:
+        """Force of the rest stop (``x = 0``) and the upper stop (``x = l_R + h_max``) along +x [N]."""
+        m = self.stop_mass()
+        k = contact_stiffness(m, self.f_stop)
+        dc = contact_damping(m, self.f_stop, self.zeta_stop)
+        rest = contact_force(-x, -v, k, dc, self.eps_stop)
+        upper = contact_force(x - self.l_R - self.h_max, v, k, dc, self.eps_stop)
+        return rest - upper
+
+    def position_equations(self) -> list[Eq]:
+        return self.spool_equations(self.x, self.v, 0.0, self.P.p - self.T.p)
+
+    def chamber_flows(self) -> tuple[Any, Any, Any]:
+        return self.A_F * self.v, 0.0, -self.A_F * self.v
+
+    def check(self, values: dict[str, float]) -> None:
+        super().check(values)
+        if values["u_PA"] >= values["h_max"]:
+            self.refuse("h_max", f"travel {values['h_max']!r} m beyond the land centre does not exceed the "
+                                 f"overlap u_PA = {values['u_PA']!r} m: the edge P -> A can never open")
+        if values["u_AT"] >= values["l_R"]:
+            self.refuse("u_AT", f"overlap {values['u_AT']!r} m is not less than l_R = {values['l_R']!r} m: "
+                                "the edge A -> T can never open")
+        if values["eps_stop"] > 0.1 * values["l_R"]:
+            self.refuse("eps_stop", f"smoothing width {values['eps_stop']!r} m is more than a tenth of l_R")
 
 
 # --------------------------------------------------------------------------------------------
