@@ -10,7 +10,7 @@ import numpy as np
 from .errors import InitializationError, ParameterError
 from .util import suggest
 
-__all__ = ["System", "StateStart"]
+__all__ = ["System", "StateStart", "SystemLookup"]
 
 
 @dataclass
@@ -24,7 +24,53 @@ class StateStart:
     signs: dict[str, float]
 
 
-class System:
+class SystemLookup:
+    """Sizes and path lookups shared by :class:`System` and its picklable worker copy
+    (``hydronet.analysis._image.SystemImage``).
+
+    Needs the attributes ``name``, ``states``, ``algebraics``, ``outputs``, ``_output_index``
+    (path -> output row), ``_member_state`` (alias path -> (state index, sign)) and ``_z_start``.
+    """
+
+    name: str
+    states: list[str]
+    algebraics: list[str]
+    outputs: list[str]
+    _output_index: dict[str, int]
+    _member_state: dict[str, tuple[int, float]]
+    _z_start: np.ndarray
+
+    @property
+    def nx(self) -> int:
+        """Number of states."""
+        return len(self.states)
+
+    @property
+    def nz(self) -> int:
+        """Number of tear variables."""
+        return len(self.algebraics)
+
+    def output_index(self, path: str) -> int:
+        """Index of ``path`` in ``outputs``; unknown paths raise with close names suggested."""
+        try:
+            return self._output_index[path]
+        except KeyError:
+            raise KeyError(f"{self.name}: no variable '{path}'{suggest(path, self.outputs)}") from None
+
+    def state_of(self, path: str) -> tuple[int, float] | None:
+        """(state index, sign) when ``path`` is a state or an alias of one, else None."""
+        return self._member_state.get(path)
+
+    def z_guess(self, start: dict[str, float] | None = None) -> np.ndarray:
+        """First guess of the tear variables (their start values, or ``start`` by path)."""
+        z = np.array(self._z_start, dtype=float)
+        for path, value in (start or {}).items():
+            if path in self.algebraics:
+                z[self.algebraics.index(path)] = float(value)
+        return z
+
+
+class System(SystemLookup):
     """A compiled circuit. Build with :func:`hydronet.compile`; simulate with :func:`hydronet.simulate`.
 
     Attributes
@@ -70,27 +116,6 @@ class System:
                 self._member_state[m] = (i, st.signs[m])
 
     # -- sizes and lookups ------------------------------------------------------------------
-    @property
-    def nx(self) -> int:
-        """Number of states."""
-        return len(self.states)
-
-    @property
-    def nz(self) -> int:
-        """Number of tear variables."""
-        return len(self.algebraics)
-
-    def output_index(self, path: str) -> int:
-        """Index of ``path`` in ``outputs``; unknown paths raise with close names suggested."""
-        try:
-            return self._output_index[path]
-        except KeyError:
-            raise KeyError(f"{self.name}: no variable '{path}'{suggest(path, self.outputs)}") from None
-
-    def state_of(self, path: str) -> tuple[int, float] | None:
-        """(state index, sign) when ``path`` is a state or an alias of one, else None."""
-        return self._member_state.get(path)
-
     @property
     def real_outputs(self) -> list[str]:
         """Paths of every ``RealOutput`` port of the circuit's components."""
@@ -172,14 +197,6 @@ class System:
     def fixed_mask(self) -> np.ndarray:
         """True for states whose start is imposed even in a steady-state initialization."""
         return np.array([bool(s.fixed) for s in self.state_starts], dtype=bool)
-
-    def z_guess(self, start: dict[str, float] | None = None) -> np.ndarray:
-        """First guess of the tear variables (their start values, or ``start`` by path)."""
-        z = self._z_start.copy()
-        for path, value in (start or {}).items():
-            if path in self.algebraics:
-                z[self.algebraics.index(path)] = float(value)
-        return z
 
     # -- derived functions ------------------------------------------------------------------
     def explicit(self) -> ca.Function:

@@ -20,10 +20,12 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from ..system import SystemLookup
+
 __all__ = ["SystemImage", "image_of", "image_key"]
 
 
-class SystemImage:
+class SystemImage(SystemLookup):
     """Picklable subset of the ``System`` interface (see module docstring).
 
     Parameters
@@ -46,15 +48,15 @@ class SystemImage:
         self.u_default = np.array(system.u_default, dtype=float)
         self.units = dict(system.units)
         self._x0 = np.array(system.x_start(), dtype=float)
-        self._z0 = np.array(system.z_guess(), dtype=float)
+        self._z_start = np.array(system.z_guess(), dtype=float)
         self._fixed = np.array(system.fixed_mask(), dtype=bool)
-        self._members = {}
+        self._member_state = {}
         for path in self.outputs:
             hit = system.state_of(path)
             if hit is not None:
-                self._members[path] = (int(hit[0]), float(hit[1]))
+                self._member_state[path] = (int(hit[0]), float(hit[1]))
         for i, s in enumerate(self.states):
-            self._members.setdefault(s, (i, 1.0))
+            self._member_state.setdefault(s, (i, 1.0))
         self._init_indices()
 
     def _init_indices(self) -> None:
@@ -75,24 +77,8 @@ class SystemImage:
         self.f_ode, self.g_alg, self.f_out = (ca.Function.deserialize(s) for s in fns)
         self._init_indices()
 
-    # -- the System interface used by steady_state / linearize ------------------------------
-    @property
-    def nx(self) -> int:
-        return len(self.states)
-
-    @property
-    def nz(self) -> int:
-        return len(self.algebraics)
-
-    def output_index(self, path: str) -> int:
-        try:
-            return self._output_index[path]
-        except KeyError:
-            raise KeyError(f"{self.name}: no variable '{path}'") from None
-
-    def state_of(self, path: str) -> tuple[int, float] | None:
-        return self._members.get(path)
-
+    # -- the rest of the System interface used by steady_state / linearize (sizes and lookups
+    # come from SystemLookup) ------------------------------------------------------------------
     def param_vector(self, params: dict[str, float] | None = None) -> np.ndarray:
         p = self.p_default.copy()
         for path, value in (params or {}).items():
@@ -112,13 +98,6 @@ class SystemImage:
             if hit is not None:
                 x0[hit[0]] = float(value) * hit[1]
         return x0
-
-    def z_guess(self, start: dict[str, float] | None = None) -> np.ndarray:
-        z = self._z0.copy()
-        for path, value in (start or {}).items():
-            if path in self.algebraics:
-                z[self.algebraics.index(path)] = float(value)
-        return z
 
     def fixed_mask(self) -> np.ndarray:
         return self._fixed.copy()
