@@ -28,7 +28,8 @@ class HydraulicTwoPort(Component):
         return self.a.q
 
     def flow_equation(self) -> Eq:
-        raise NotImplementedError
+        """The flow law of the concrete two-port (abstract: every subclass defines it)."""
+        raise NotImplementedError(f"{type(self).__name__} must define flow_equation()")
 
     def equations(self) -> Iterable[Eq]:
         return [self.flow_equation(), Eq(self.a.q + self.b.q, 0)]
@@ -46,7 +47,8 @@ class FlangeTwoPort(Component):
         return self.b.s - self.a.s
 
     def force_equation(self) -> Eq:
-        raise NotImplementedError
+        """The force law of the concrete element (abstract: every subclass defines it)."""
+        raise NotImplementedError(f"{type(self).__name__} must define force_equation()")
 
     def equations(self) -> Iterable[Eq]:
         # b.f is the force the element exerts on what is connected at b, with the sign of the port

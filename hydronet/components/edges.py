@@ -125,7 +125,8 @@ class _EdgeGap:
         self.check_gap(values)
 
     def edge_flow(self, x: Any, p_high: Any, p_low: Any, u: Any, direction: int) -> Any:
-        raise NotImplementedError
+        """Flow law of the geometry (abstract: each geometry mixin defines it)."""
+        raise NotImplementedError(f"{type(self).__name__} must define edge_flow()")
 
 
 def _check_notch_count(comp: Any, values: dict[str, float]) -> None:

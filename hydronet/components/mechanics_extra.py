@@ -105,7 +105,8 @@ class StopParameters:
     eps_stop = Parameter(1e-6, "m", positive=True, description="contact smoothing width")
 
     def stop_mass(self) -> Any:
-        raise NotImplementedError
+        """Mass [kg] that sets the contact stiffness (abstract: the class using the stops defines it)."""
+        raise NotImplementedError(f"{type(self).__name__} must define stop_mass()")
 
     def stop_force(self, x: Any, v: Any) -> Any:
         """Net force [N] of both stops on the body at position ``x`` moving at ``v`` (+ pushes +x)."""

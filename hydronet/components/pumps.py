@@ -50,7 +50,8 @@ class _DisplacementPump(Component):
                        "q_leak = C_leak*dp/eta")
 
     def displacement(self) -> Any:
-        raise NotImplementedError
+        """Displacement per revolution [m^3] (abstract: each pump defines it)."""
+        raise NotImplementedError(f"{type(self).__name__} must define displacement()")
 
     def delivery_pressure(self) -> Any:
         """Pressure rise outlet - inlet [Pa]."""

@@ -52,8 +52,8 @@ class SampledBlock(Component):
         """Prepare a run starting at ``t0`` [s] (instantiate, initialize)."""
 
     def exchange(self, t: float, inputs: dict[str, float]) -> dict[str, float]:
-        """Take the inputs at ``t`` and return the outputs at ``t`` (by port name)."""
-        raise NotImplementedError
+        """Take the inputs at ``t`` and return the outputs at ``t`` (by port name); each block defines it."""
+        raise NotImplementedError(f"{type(self).__name__} must define exchange()")
 
     def advance(self, t: float, h: float) -> None:
         """Advance the block's own state from ``t`` to ``t + h``."""
