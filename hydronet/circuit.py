@@ -63,6 +63,8 @@ class Circuit:
                 raise ModelError(f"circuit {self.name}: the same instance is added as '{other_name}' and "
                                  f"'{name}'; create a new instance for each")
         self.components[name] = component
+        if isinstance(component, Component) and component.__dict__.get("_name") is None:
+            component._name = name          # for messages before compiling (ports say "vol.port")
         return component
 
     def connect(self, *ports: Port) -> None:

@@ -369,21 +369,16 @@ def _natural(system, param, kind, values, params, start, inputs, hold, guess, t,
 
 def _branch_functions(system: Any, kind: str, index: int):
     """``(prob, F, J, F_lambda)``: the scaled steady-state functions of ``steady_state`` and the
-    derivative of F in one parameter or input (CasADi, cached on the system; the ``_steady``
-    prefix keeps them out of a pickled ``SystemImage``)."""
-    cache = getattr(system, "_steady_branch_fns", None)
-    if cache is None:
-        cache = {}
-        system._steady_branch_fns = cache
+    derivative of F in one parameter or input (CasADi, in ``system.cache``)."""
     prob, F, J = _steady_functions(system)
-    key = (kind, index)
-    if key not in cache:
+
+    def build() -> ca.Function:
         t, xs, zs, p, u = prob.sym
         w = ca.vertcat(xs, zs)
         expr = ca.vertcat(prob.ode_s, prob.alg_s)
         sym = p[index] if kind == "parameter" else u[index]
-        cache[key] = ca.Function("F_lambda", [w, t, p, u], [ca.jacobian(expr, sym)])
-    return prob, F, J, cache[key]
+        return ca.Function("F_lambda", [w, t, p, u], [ca.jacobian(expr, sym)])
+    return prob, F, J, system.cache.get(("branch_derivative", kind, index), build)
 
 
 def _null_tangent(J: np.ndarray, L: np.ndarray, prev: np.ndarray | None, direction: float) -> np.ndarray:

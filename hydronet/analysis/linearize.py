@@ -16,7 +16,6 @@ derivatives to it, e.g. the ``offset`` of a ``Sine`` block is the small-signal i
 """
 from __future__ import annotations
 
-import weakref
 from dataclasses import dataclass, field
 from typing import Any, Iterator, Sequence
 
@@ -27,18 +26,16 @@ from ..solvers.initialization import OperatingPoint, steady_state
 
 __all__ = ["LinearModel", "Mode", "Modes", "linearize", "jacobian_functions"]
 
-_JAC_CACHE: "weakref.WeakKeyDictionary[Any, ca.Function]" = weakref.WeakKeyDictionary()
-
-
 def jacobian_functions(system: Any) -> ca.Function:
     """CasADi function ``(t, x, z, p, u) -> (f_x, f_z, f_u, f_p, g_x, g_z, g_u, g_p, h_x, h_z, h_u, h_p)``.
 
-    Built once per system (cached) from the exact symbolic derivatives of ``f_ode``, ``g_alg``
-    and ``f_out``.
+    Built once per system (``system.cache``) from the exact symbolic derivatives of ``f_ode``,
+    ``g_alg`` and ``f_out``.
     """
-    fn = _JAC_CACHE.get(system)
-    if fn is not None:
-        return fn
+    return system.cache.get("linearization", lambda: _build_jacobians(system))
+
+
+def _build_jacobians(system: Any) -> ca.Function:
     t = ca.SX.sym("t")
     x, z = ca.SX.sym("x", system.nx), ca.SX.sym("z", system.nz)
     p, u = ca.SX.sym("p", len(system.parameters)), ca.SX.sym("u", len(system.inputs))
@@ -46,10 +43,8 @@ def jacobian_functions(system: Any) -> ca.Function:
     g = system.g_alg(t, x, z, p, u)
     h = system.f_out(t, x, z, p, u)
     outs = [ca.densify(ca.jacobian(e, v)) for e in (f, g, h) for v in (x, z, u, p)]
-    fn = ca.Function("linearization", [t, x, z, p, u], outs, ["t", "x", "z", "p", "u"],
-                     [f"{e}_{v}" for e in "fgh" for v in "xzup"])
-    _JAC_CACHE[system] = fn
-    return fn
+    return ca.Function("linearization", [t, x, z, p, u], outs, ["t", "x", "z", "p", "u"],
+                       [f"{e}_{v}" for e in "fgh" for v in "xzup"])
 
 
 # --------------------------------------------------------------------------------------------

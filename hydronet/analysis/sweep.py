@@ -6,16 +6,12 @@ along one parameter (``follow``) by natural-parameter continuation
 eigenvalues computed. Lines are independent and run on a local process pool (default) or on a
 Dask cluster (``client=``); the result does not depend on where a line ran.
 
-Workers get the system as a :class:`~hydronet.analysis._image.SystemImage` (serialized CasADi
-functions plus path lists and start data), sent once per worker: no recompilation, and
-user-defined component classes need not be importable in the workers.
+Workers get the pickled System (serialized CasADi functions plus plain data, see
+:mod:`hydronet.parallel`), sent once per worker: no recompilation, and user-defined component
+classes need not be importable in the workers.
 """
 from __future__ import annotations
 
-import concurrent.futures as cf
-import multiprocessing as mp
-import os
-import pickle
 import sys
 import time as _time
 from dataclasses import dataclass, field
@@ -25,7 +21,7 @@ from typing import Any, Callable, Mapping, Sequence
 import numpy as np
 
 from ..errors import ParameterError
-from ._image import SystemImage, image_key
+from ..parallel import run_tasks
 from .continuation import _kind_of, _with_value, follow_branch
 from .linearize import linearize
 
@@ -334,27 +330,6 @@ def _refine(system: Any, task: _LineTask, branch: Any, mr: np.ndarray) -> list[f
     return out
 
 
-# worker-side state: the unpickled image, per worker process
-_WORKER_IMAGES: dict[str, SystemImage] = {}
-
-
-def _pool_init(blob: bytes) -> None:
-    _WORKER_IMAGES["pool"] = pickle.loads(blob)
-
-
-def _pool_line(task: _LineTask) -> _LineResult:
-    return _run_line(_WORKER_IMAGES["pool"], task)
-
-
-def _dask_line(blob: bytes, key: str, task: _LineTask) -> _LineResult:
-    img = _WORKER_IMAGES.get(key)
-    if img is None:
-        img = pickle.loads(blob)
-        _WORKER_IMAGES.clear()          # keep one image per worker process
-        _WORKER_IMAGES[key] = img
-    return _run_line(img, task)
-
-
 # --------------------------------------------------------------------------------------------
 # progress
 
@@ -502,36 +477,9 @@ def stability_map(system: Any, axis1: Mapping[str, Sequence[float]], axis2: Mapp
         tasks.append(_LineTask(0, follow, fvals, base, start, inputs, hold, outputs, refine, refine_tol))
 
     bar = _Bar(progress, len(tasks) * len(fvals))
-    results: list[_LineResult] = []
-    if client is not None:
-        backend, n_workers = "dask", len(client.scheduler_info().get("workers", {}))
-        blob = pickle.dumps(SystemImage(system), protocol=pickle.HIGHEST_PROTOCOL)
-        key = image_key(blob)
-        fut_blob = client.scatter(blob, broadcast=True)
-        from distributed import as_completed
-        futs = [client.submit(_dask_line, fut_blob, key, t, pure=False) for t in tasks]
-        for fut in as_completed(futs):
-            r = fut.result()
-            results.append(r)
-            bar.step(len(fvals))
-    else:
-        n_workers = (os.cpu_count() or 1) if workers is None else int(workers)
-        n_workers = max(0, min(n_workers, len(tasks)))
-        if n_workers == 0:
-            backend = "serial"
-            for t in tasks:
-                results.append(_run_line(system, t))
-                bar.step(len(fvals))
-        else:
-            backend = "processes"
-            blob = pickle.dumps(SystemImage(system), protocol=pickle.HIGHEST_PROTOCOL)
-            ctx = mp.get_context(start_method)
-            with cf.ProcessPoolExecutor(max_workers=n_workers, mp_context=ctx, initializer=_pool_init,
-                                        initargs=(blob,)) as ex:
-                futs = [ex.submit(_pool_line, t) for t in tasks]
-                for fut in cf.as_completed(futs):
-                    results.append(fut.result())
-                    bar.step(len(fvals))
+    results, backend, n_workers = run_tasks(system, _run_line, tasks, workers=workers, client=client,
+                                            start_method=start_method,
+                                            on_result=lambda i, r: bar.step(len(fvals)))
     bar.close()
     return _assemble(system, axes, follow, k_follow, outputs, results, _time.perf_counter() - t_start,
                      n_workers, backend)

@@ -1,8 +1,9 @@
 """Stage 1 of compilation: bind every component, collect equations and variables with origins.
 
 The result, ``FlatModel``, is pure data: symbols, equations (each tagged with the component that
-wrote it), variable declarations, parameters with values, the external inputs, and connection
-equations generated from a networkx graph of ports (one connection set per connected component).
+wrote it), variable declarations, parameters with values, the external inputs, connection
+equations generated from a networkx graph of ports (one connection set per connected component),
+and the components' parameter constraints and breakpoints as expressions of the parameters.
 """
 from __future__ import annotations
 
@@ -13,13 +14,13 @@ import casadi as ca
 import networkx as nx
 
 from ..circuit import Circuit
-from ..core import symbols as _symbols
-from ..core.component import Component, Eq
+from ..core.component import Component, Eq, Require
+from ..core.context import BindingContext, activated
 from ..core.declarations import Parameter, VariableInfo
 from ..core.ports import Port
 from ..errors import ConnectionError_, ModelError, ParameterError
 
-__all__ = ["FlatModel", "FlatEquation", "FlatParameter", "flatten"]
+__all__ = ["FlatModel", "FlatEquation", "FlatParameter", "FlatConstraint", "flatten"]
 
 
 @dataclass
@@ -47,6 +48,15 @@ class FlatParameter:
 
 
 @dataclass
+class FlatConstraint:
+    """A component's parameter relation (``Require``) and where it comes from."""
+
+    owner: str              # component path
+    require: Require
+    fluid: str | None       # path of the component's fluid, whose parameters the message may quote
+
+
+@dataclass
 class FlatModel:
     """Flattened circuit (output of :func:`flatten`)."""
 
@@ -61,10 +71,16 @@ class FlatModel:
     explicit_starts: set[str] = field(default_factory=set)
     closed_ports: list[str] = field(default_factory=list)   # unconnected physical ports
     fluid_of: dict[str, str] = field(default_factory=dict)  # component path -> path of its fluid
+    constraints: list[FlatConstraint] = field(default_factory=list)
+    breakpoints: list[tuple[str, Any]] = field(default_factory=list)   # (component path, time expression)
 
 
 def flatten(circuit: Circuit) -> FlatModel:
-    """Flatten ``circuit`` into a :class:`FlatModel`; components are bound until ``unbind``.
+    """Flatten ``circuit`` into a :class:`FlatModel`.
+
+    The components are bound in a fresh :class:`~hydronet.core.context.BindingContext` that is
+    active only while their ``equations()``, ``constraints()`` and ``breakpoints()`` run; nothing
+    is written into a component or circuit, so one circuit may be compiled from several threads.
 
     Raises
     ------
@@ -74,9 +90,10 @@ def flatten(circuit: Circuit) -> FlatModel:
     """
     from ..components.fluid import Fluid
 
-    registry = _symbols.DerivativeRegistry()
+    ctx = BindingContext()
     comps: dict[str, Component] = {}
     fluids_used: dict[str, Component] = {}
+    fluid_obj: dict[str, Component] = {}
     connections: list[tuple[str, tuple[Port, ...]]] = []
     fluid_of: dict[str, str] = {}
 
@@ -93,54 +110,35 @@ def flatten(circuit: Circuit) -> FlatModel:
                 if comp._own_fluid is not None:
                     fluids_used[f"{path}.fluid"] = comp._own_fluid
                     fluid_of[path] = f"{path}.fluid"
+                    fluid_obj[path] = comp._own_fluid
                 else:
-                    comp._active_fluid = fluid
                     fluids_used.setdefault(fluid_path, fluid)
                     fluid_of[path] = fluid_path
+                    fluid_obj[path] = fluids_used[fluid_path]
         for ports in c.connections:
             connections.append((c.name, ports))
 
     top_fluid = circuit.fluid if circuit.fluid is not None else Fluid()
     walk(circuit, "", top_fluid, "fluid")
 
-    bound: list[Component] = []
-    try:
-        for path, comp in sorted(comps.items()):
-            comp._bind(path, registry)
-            bound.append(comp)
-        for path, fl in sorted(fluids_used.items()):
-            fl._bind(path, registry)
-            bound.append(fl)
-    except Exception:
-        for comp in bound:
-            comp._unbind()
-        raise
+    for path, comp in sorted(comps.items()):
+        ctx.bind(comp, path, fluid=fluid_obj.get(path))
+    for path, fl in sorted(fluids_used.items()):
+        ctx.bind(fl, path)
 
     model = FlatModel(circuit.name, dict(sorted(comps.items())), [], {}, {}, {}, {}, [], fluid_of=fluid_of)
-    try:
-        _collect(model, fluids_used, registry)
+    with activated(ctx):
+        _collect(model, fluids_used, ctx)
         _connect(model, connections)
-    except Exception:
-        unbind(model, fluids_used)
-        raise
-    model._fluids = fluids_used  # type: ignore[attr-defined]
+        _collect_constraints(model, fluids_used, ctx)
     return model
 
 
-def unbind(model: FlatModel, fluids: dict[str, Component] | None = None) -> None:
-    """Release the symbols of every component of ``model`` (they may be compiled again)."""
-    for comp in model.components.values():
-        comp._unbind()
-        comp._active_fluid = None
-    for fl in (fluids if fluids is not None else getattr(model, "_fluids", {})).values():
-        fl._unbind()
-
-
-def _collect(model: FlatModel, fluids: dict[str, Component], registry) -> None:
+def _collect(model: FlatModel, fluids: dict[str, Component], ctx: BindingContext) -> None:
     """Variables, parameters and component equations, with the per-component balance check."""
     owners = list(model.components.items()) + sorted(fluids.items())
     for path, comp in owners:
-        b = comp._binding
+        b = ctx.binding_of(comp)
         for name, decl in comp._parameters.items():
             model.parameters[f"{path}.{name}"] = FlatParameter(f"{path}.{name}", b.symbols[name],
                                                                comp._param_values[name], decl, path)
@@ -159,28 +157,47 @@ def _collect(model: FlatModel, fluids: dict[str, Component], registry) -> None:
                 role = {"across": "across", "through": "through", "input": "input", "output": "output"}[pv.role]
                 model.variables[vp] = VariableInfo(vp, start, None, pv.nominal, comp._units.get(local, pv.unit),
                                                    port.declaration.description, role, path)
-                model.symbols[vp] = port._symbols[pv.name]
+                model.symbols[vp] = b.ports[pname][pv.name]
                 if local in comp._explicit_starts:
                     model.explicit_starts.add(vp)
 
-    _symbols._active.append(registry)
-    try:
-        for path, comp in model.components.items():
-            try:
-                eqs = list(comp.equations())
-            except (ModelError, ParameterError):
-                raise
-            except Exception as exc:
-                raise ModelError(f"{path} ({type(comp).__name__}): equations() failed: {exc}") from exc
-            _check_balance(path, comp, eqs)
-            for i, eq in enumerate(eqs):
-                if not isinstance(eq, Eq):
-                    raise ModelError(f"{path}: equations() must return Eq objects, item {i} is {eq!r}")
-                model.equations.append(FlatEquation(eq.residual, path, eq.origin or f"equation {i + 1}"))
-    finally:
-        _symbols._active.pop()
-    for var, d in registry.items():
-        model.derivatives[var.name()] = d
+    for path, comp in model.components.items():
+        try:
+            eqs = list(comp.equations())
+        except (ModelError, ParameterError):
+            raise
+        except Exception as exc:
+            raise ModelError(f"{path} ({type(comp).__name__}): equations() failed: {exc}") from exc
+        _check_balance(path, comp, eqs)
+        for i, eq in enumerate(eqs):
+            if not isinstance(eq, Eq):
+                raise ModelError(f"{path}: equations() must return Eq objects, item {i} is {eq!r}")
+            model.equations.append(FlatEquation(eq.residual, path, eq.origin or f"equation {i + 1}"))
+    der = ctx.derivatives()
+    for vp in model.variables:
+        if vp in der:
+            model.derivatives[vp] = der[vp]
+
+
+def _collect_constraints(model: FlatModel, fluids: dict[str, Component], ctx: BindingContext) -> None:
+    """Each component's ``constraints()`` and ``breakpoints()`` as expressions of the parameters."""
+    for path, comp in model.components.items():
+        try:
+            reqs = list(comp.constraints())
+            bps = list(comp.breakpoints())
+        except (ModelError, ParameterError):
+            raise
+        except Exception as exc:
+            raise ModelError(f"{path} ({type(comp).__name__}): constraints() or breakpoints() failed: {exc}") from exc
+        for r in reqs:
+            if not isinstance(r, Require):
+                raise ModelError(f"{path}: constraints() must return Require objects, got {r!r}")
+            if r.parameter not in comp._parameters:
+                raise ModelError(f"{path}: a Require names '{r.parameter}', which is not a parameter of "
+                                 f"{type(comp).__name__}")
+            model.constraints.append(FlatConstraint(path, r, model.fluid_of.get(path)))
+        for t in bps:
+            model.breakpoints.append((path, t))
 
 
 def _check_balance(path: str, comp: Component, eqs: list) -> None:

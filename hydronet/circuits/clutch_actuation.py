@@ -15,6 +15,8 @@ regulator, line volume and the demand profile reconstructed for a transmission o
 """
 from __future__ import annotations
 
+import functools
+
 from dataclasses import dataclass
 
 import numpy as np
@@ -120,7 +122,7 @@ def clutch_actuation(geometry: str = "triangular", leakage: bool = True, **overr
         csv=["line.port.p", "valve_chamber.port.p", "clutch.p_K", "clutch.x_K", "clutch.F_c", "valve.x",
              "demand.y", "feed.a.q"],
         sources={k: d[2] for k, d in CLUTCH_DEFAULTS.items()},
-        summary=lambda res: _summary(res, v))
+        summary=functools.partial(_summary, v=dict(v)))   # picklable, unlike a lambda
     return c
 
 

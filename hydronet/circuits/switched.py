@@ -11,7 +11,7 @@ from typing import Iterable
 import casadi as ca
 
 from ..circuit import Circuit
-from ..core import Component, Eq, Parameter, Variable, der
+from ..core import Component, Eq, Parameter, Require, Variable, der
 from .registry import register
 
 __all__ = ["SwitchedLinear", "switched_system"]
@@ -33,9 +33,8 @@ class SwitchedLinear(Component):
     x2 = Variable(0.0, fixed=True, description="second state")
     law = Parameter(1.0, bounds=(-1.0, 1.0), description="+1: A1 in quadrants 1, 3; -1: swapped")
 
-    def check(self, values: dict[str, float]) -> None:
-        if values["law"] not in (-1.0, 1.0):
-            self.refuse("law", f"must be +1 or -1, got {values['law']!r}")
+    def constraints(self) -> list[Require]:
+        return [Require(ca.fabs(self.law) == 1, "law", "must be +1 or -1, got {law!r}")]
 
     def equations(self) -> Iterable[Eq]:
         use_a1 = self.law * self.x1 * self.x2 >= 0

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from typing import Iterable
 
-from ..core import Component, Eq, HydraulicPort, Parameter, Variable, der
+from ..core import Component, Eq, HydraulicPort, Parameter, Require, Variable, der
 from .mechanics_extra import contact_damping, contact_force, contact_stiffness
 
 __all__ = ["Clutch"]
@@ -88,10 +88,9 @@ class Clutch(Component):
     p_K = Variable(1e5, nominal=1e5, unit="Pa", description="chamber pressure")
     F_c = Variable(0.0, nominal=1e3, unit="N", description="plate clamping force")
 
-    def check(self, values: dict[str, float]) -> None:
-        if values["eps"] > 0.1 * values["x_fill"]:
-            self.refuse("eps", f"smoothing width {values['eps']!r} m is more than a tenth of the fill stroke "
-                               f"x_fill = {values['x_fill']!r} m")
+    def constraints(self) -> list[Require]:
+        return [Require(self.eps <= 0.1 * self.x_fill, "eps",
+                        "smoothing width {eps!r} m is more than a tenth of the fill stroke x_fill = {x_fill!r} m")]
 
     def equations(self) -> Iterable[Eq]:
         x, v, p = self.x_K, self.v_K, self.p_K

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from typing import Any, Iterable
 
-from ..core import Component, Eq, Parameter, RealInput, RealOutput, Variable, der, positive_part
+from ..core import Component, Eq, Parameter, RealInput, RealOutput, Require, Variable, der, positive_part
 
 __all__ = ["Integrator", "FirstOrder", "Feedback", "PI", "LimPI", "smooth_limit"]
 
@@ -218,9 +218,8 @@ class LimPI(PI):
     eps_rel = Parameter(1e-3, bounds=(0.0, 0.1), positive=True,
                         description="limiter rounding width / (y_max - y_min)")
 
-    def check(self, values: dict[str, float]) -> None:
-        if not values["y_max"] > values["y_min"]:
-            self.refuse("y_max", f"must be > y_min = {values['y_min']!r}, got {values['y_max']!r}")
+    def constraints(self) -> list[Require]:
+        return [Require(self.y_max > self.y_min, "y_max", "must be > y_min = {y_min!r}, got {y_max!r}")]
 
     def equations(self) -> Iterable[Eq]:
         v = self.unlimited()

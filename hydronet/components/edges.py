@@ -13,13 +13,16 @@ flow law; the spool valves of :mod:`hydronet.components.valves` reuse them for t
 from __future__ import annotations
 
 import math
+import threading
 from typing import Any, ClassVar, Iterable
 
-from ..core import Eq, Flange, Parameter, RealInput
+import casadi as ca
+
+from ..core import Eq, Flange, Parameter, RealInput, Require
 from ..errors import ParameterError
 from . import edge_laws
 from .base import HydraulicTwoPort
-from .resistances import require_viscosity
+from .resistances import require_eccentricity, require_viscosity
 
 __all__ = ["RectangularEdge", "TriangularEdge", "CircularEdge", "RectangularGeometry", "TriangularGeometry",
            "CircularGeometry", "GEOMETRIES", "POSITIONS", "Configurable", "FlangePosition", "SignalPosition",
@@ -30,6 +33,26 @@ __all__ = ["RectangularEdge", "TriangularEdge", "CircularEdge", "RectangularGeom
 # constructor options that change ports or parameters: one cached subclass per combination
 
 _VARIANTS: dict[tuple[type, tuple[type, ...]], type] = {}
+_ORIGIN: dict[type, tuple[type, tuple[type, ...]]] = {}
+_VARIANT_LOCK = threading.Lock()
+
+
+def _variant(cls: type, mixins: tuple[type, ...]) -> type:
+    """The cached subclass of ``cls`` with ``mixins`` (created once, thread-safe)."""
+    key = (cls, mixins)
+    with _VARIANT_LOCK:
+        if key not in _VARIANTS:
+            var = type(cls.__name__, (*mixins, cls), {
+                "_is_variant": True, "__module__": cls.__module__, "__qualname__": cls.__qualname__,
+                "__doc__": cls.__doc__})
+            _VARIANTS[key] = var
+            _ORIGIN[var] = key
+        return _VARIANTS[key]
+
+
+def _rebuild(cls: type, mixins: tuple[type, ...]) -> Any:
+    """Unpickling helper: an empty instance of the variant (its ``__dict__`` is restored after)."""
+    return object.__new__(_variant(cls, mixins))
 
 
 class Configurable:
@@ -53,12 +76,12 @@ class Configurable:
                 raise ParameterError(f"{cls.__name__}: {name} must be one of {', '.join(map(repr, table))}, "
                                      f"got {value!r}")
             mixins.append(table[value])
-        key = (cls, tuple(mixins))
-        if key not in _VARIANTS:
-            _VARIANTS[key] = type(cls.__name__, (*mixins, cls), {
-                "_is_variant": True, "__module__": cls.__module__, "__qualname__": cls.__qualname__,
-                "__doc__": cls.__doc__})
-        return object.__new__(_VARIANTS[key])
+        return object.__new__(_variant(cls, tuple(mixins)))
+
+    def __reduce_ex__(self, protocol: int):
+        # a variant class is not importable by name: pickle its base class and mixins instead
+        base, mixins = _ORIGIN[type(self)]
+        return (_rebuild, (base, mixins), self.__dict__)
 
     def __init__(self, **kwargs: Any) -> None:
         for name in self.options:
@@ -113,26 +136,23 @@ class _EdgeGap:
         return dict(u=u, direction=direction, gamma_F=fl.gamma(), leakage=self.leakage, dr=self.dr,
                     eta=fl.viscosity(), ecc=self.ecc, dp_t=self.dp_t)
 
-    def check_gap(self, values: dict[str, float]) -> None:
+    def gap_constraints(self) -> list[Require]:
         if not self.leakage:
-            return
-        if values["ecc"] > values["dr"]:
-            self.refuse("ecc", f"eccentricity {values['ecc']!r} m exceeds the radial clearance "
-                               f"dr = {values['dr']!r} m; it must lie in [0, dr]")
-        require_viscosity(self, "dr", "the leakage model (leakage=True)", values)
+            return []
+        return [require_eccentricity(self), require_viscosity(self, "dr", "the leakage model (leakage=True)")]
 
-    def check_geometry(self, values: dict[str, float]) -> None:
-        self.check_gap(values)
+    def geometry_constraints(self) -> list[Require]:
+        return self.gap_constraints()
 
     def edge_flow(self, x: Any, p_high: Any, p_low: Any, u: Any, direction: int) -> Any:
         """Flow law of the geometry (abstract: each geometry mixin defines it)."""
         raise NotImplementedError(f"{type(self).__name__} must define edge_flow()")
 
 
-def _check_notch_count(comp: Any, values: dict[str, float]) -> None:
-    n = values["n_N"]
-    if n != round(n):
-        comp.refuse("n_N", f"the number of notches must be an integer, got {n!r}")
+def require_integer(value: Any, parameter: str, what: str) -> Require:
+    """``value`` (a parameter symbol) must be a whole number."""
+    return Require(value == ca.floor(value + 0.5), parameter,
+                   f"the number of {what} must be an integer, got {{{parameter}!r}}")
 
 
 class RectangularGeometry(_EdgeGap):
@@ -158,12 +178,11 @@ class TriangularGeometry(_EdgeGap):
     b4 = Parameter(0.002, "m", positive=True, description="axial notch length")
     n_N = Parameter(4.0, "1", bounds=(1.0, None), description="number of notches")
 
-    def check_geometry(self, values: dict[str, float]) -> None:
-        super().check_geometry(values)
-        _check_notch_count(self, values)
-        if values["n_N"] * values["a4"] > math.pi * values["D"]:
-            self.refuse("a4", f"the notches do not fit on the circumference: n_N*a4 = "
-                              f"{values['n_N'] * values['a4']:.6g} m > pi*D = {math.pi * values['D']:.6g} m")
+    def geometry_constraints(self) -> list[Require]:
+        return [*super().geometry_constraints(), require_integer(self.n_N, "n_N", "notches"),
+                Require(self.n_N * self.a4 <= math.pi * self.D, "a4",
+                        "the notches do not fit on the circumference: n_N*a4 = {n_N*a4:.6g} m > pi*D = {pi*D:.6g} m",
+                        show={"n_N*a4": self.n_N * self.a4, "pi*D": math.pi * self.D})]
 
     def edge_flow(self, x: Any, p_high: Any, p_low: Any, u: Any, direction: int) -> Any:
         return edge_laws.triangular_flow(x, p_high, p_low, d=self.D, a4=self.a4, b4=self.b4, n_N=self.n_N,
@@ -180,12 +199,11 @@ class CircularGeometry(_EdgeGap):
     r = Parameter(0.001, "m", positive=True, description="notch radius")
     n_N = Parameter(4.0, "1", bounds=(1.0, None), description="number of notches")
 
-    def check_geometry(self, values: dict[str, float]) -> None:
-        super().check_geometry(values)
-        _check_notch_count(self, values)
-        if values["n_N"] * 2.0 * values["r"] > math.pi * values["D"]:
-            self.refuse("r", f"the holes do not fit on the circumference: n_N*2*r = "
-                             f"{values['n_N'] * 2 * values['r']:.6g} m > pi*D = {math.pi * values['D']:.6g} m")
+    def geometry_constraints(self) -> list[Require]:
+        return [*super().geometry_constraints(), require_integer(self.n_N, "n_N", "notches"),
+                Require(self.n_N * 2.0 * self.r <= math.pi * self.D, "r",
+                        "the holes do not fit on the circumference: n_N*2*r = {n_N*2*r:.6g} m > pi*D = {pi*D:.6g} m",
+                        show={"n_N*2*r": self.n_N * 2.0 * self.r, "pi*D": math.pi * self.D})]
 
     def edge_flow(self, x: Any, p_high: Any, p_low: Any, u: Any, direction: int) -> Any:
         return edge_laws.circular_flow(x, p_high, p_low, r=self.r, n_N=self.n_N, d=self.D,
@@ -226,8 +244,8 @@ class _ControlEdge(Configurable, HydraulicTwoPort):
         """Opening coordinate s = direction*x - u [m]; the edge is covered for s < 0."""
         return self.direction * self.spool_position() - self.u
 
-    def check(self, values: dict[str, float]) -> None:
-        self.check_geometry(values)
+    def constraints(self) -> list[Require]:
+        return self.geometry_constraints()
 
     def flow_equation(self) -> Eq:
         return Eq(self.flow(), self.edge_flow(self.spool_position(), self.a.p, self.b.p, self.u, self.direction))

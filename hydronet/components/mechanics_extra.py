@@ -13,7 +13,7 @@ from typing import Any, Iterable
 
 import casadi as ca
 
-from ..core import Component, Eq, Flange, HydraulicPort, Parameter, RealOutput, der
+from ..core import Component, Eq, Flange, HydraulicPort, Parameter, RealOutput, Require, der
 from ..errors import ParameterError
 from .base import FlangeTwoPort
 
@@ -117,12 +117,11 @@ class StopParameters:
         upper = contact_force(x - self.x_max, v, k, d, self.eps_stop)
         return lower - upper
 
-    def check_stops(self, values: dict[str, float]) -> None:
-        if not values["x_min"] < values["x_max"]:
-            self.refuse("x_max", f"must be above x_min = {values['x_min']!r} m, got {values['x_max']!r} m")
-        if values["eps_stop"] > 0.1 * (values["x_max"] - values["x_min"]):
-            self.refuse("eps_stop", f"smoothing width {values['eps_stop']!r} m is more than a tenth of the "
-                        f"travel x_max - x_min = {values['x_max'] - values['x_min']!r} m")
+    def stop_constraints(self) -> list[Require]:
+        travel = self.x_max - self.x_min
+        return [Require(self.x_min < self.x_max, "x_max", "must be above x_min = {x_min!r} m, got {x_max!r} m"),
+                Require(self.eps_stop <= 0.1 * travel, "eps_stop", "smoothing width {eps_stop!r} m is more than a "
+                        "tenth of the travel x_max - x_min = {x_max-x_min!r} m", show={"x_max-x_min": travel})]
 
 
 class EndStop(StopParameters, Component):
@@ -157,8 +156,8 @@ class EndStop(StopParameters, Component):
     def stop_mass(self) -> Any:
         return self.m
 
-    def check(self, values: dict[str, float]) -> None:
-        self.check_stops(values)
+    def constraints(self) -> list[Require]:
+        return self.stop_constraints()
 
     def equations(self) -> Iterable[Eq]:
         s = self.flange.s

@@ -7,9 +7,10 @@ from typing import Any, Iterable
 
 import casadi as ca
 
-from ..core import Component, Eq, Flange, HydraulicPort, Parameter, Variable, der
+from ..core import Component, Eq, Flange, HydraulicPort, Parameter, Require, Variable, der
 from ..errors import ParameterError
 from .mechanics_extra import contact_damping, contact_force, contact_stiffness
+from .edges import require_integer
 from .resistances import require_viscosity
 
 __all__ = ["FixedDisplacementPump", "VariableDisplacementVanePump", "VaneCamRing", "vane_displacement"]
@@ -63,9 +64,8 @@ class _DisplacementPump(Component):
         safe = ca.if_else(eta > 0, eta, 1.0)     # C_leak = 0 with an inviscid fluid: no 0/0
         return ca.if_else(self.C_leak > 0, self.C_leak * self.delivery_pressure() / safe, 0.0)
 
-    def check(self, values: dict[str, float]) -> None:
-        if values["C_leak"] > 0:
-            require_viscosity(self, "C_leak", "laminar pump leakage", values)
+    def constraints(self) -> list[Require]:
+        return [require_viscosity(self, "C_leak", "laminar pump leakage", unless=self.C_leak <= 0)]
 
     def pump_equations(self) -> list[Eq]:
         q = self.n * self.displacement() - self.leakage()
@@ -181,13 +181,10 @@ class VariableDisplacementVanePump(_DisplacementPump):
         """Pressure force on the cam ring along +e [N]."""
         return -2.0 * self.delivery_pressure() * self.b * self.R * ca.cos(self.delta) * ca.sin(self.alpha)
 
-    def check(self, values: dict[str, float]) -> None:
-        super().check(values)
-        if values["z"] != round(values["z"]):
-            self.refuse("z", f"the number of vanes must be an integer, got {values['z']!r}")
-        if abs(values["e0"]) >= values["R"]:
-            self.refuse("e0", f"eccentricity {values['e0']!r} m must be smaller than the ring radius "
-                              f"R = {values['R']!r} m")
+    def constraints(self) -> list[Require]:
+        return [*super().constraints(), require_integer(self.z, "z", "vanes"),
+                Require(ca.fabs(self.e0) < self.R, "e0",
+                        "eccentricity {e0!r} m must be smaller than the ring radius R = {R!r} m")]
 
     def equations(self) -> Iterable[Eq]:
         # -flange.f is the force on the ring's body (node sum); +e is stroke*(+s)
@@ -272,14 +269,13 @@ class VaneCamRing(VariableDisplacementVanePump):
         empty = contact_force(self.e_min - e, -e_rate, k, dc, self.eps_stop)
         return self.stroke * (empty - full)
 
-    def check(self, values: dict[str, float]) -> None:
-        super().check(values)
-        if not values["e_min"] < values["e0"]:
-            self.refuse("e_min", f"must be below the full eccentricity e0 = {values['e0']!r} m, "
-                                 f"got {values['e_min']!r} m")
-        elif values["eps_stop"] > 0.1 * (values["e0"] - values["e_min"]):
-            self.refuse("eps_stop", f"smoothing width {values['eps_stop']!r} m is more than a tenth of the "
-                                    f"travel e0 - e_min = {values['e0'] - values['e_min']!r} m")
+    def constraints(self) -> list[Require]:
+        return [*super().constraints(),
+                Require(self.e_min < self.e0, "e_min", "must be below the full eccentricity e0 = {e0!r} m, "
+                                                       "got {e_min!r} m"),
+                Require(ca.logic_or(self.e_min >= self.e0, self.eps_stop <= 0.1 * (self.e0 - self.e_min)),
+                        "eps_stop", "smoothing width {eps_stop!r} m is more than a tenth of the travel "
+                                    "e0 - e_min = {e0-e_min!r} m", show={"e0-e_min": self.e0 - self.e_min})]
 
     def equations(self) -> Iterable[Eq]:
         e = self.eccentricity()

@@ -4,34 +4,32 @@ from __future__ import annotations
 
 from typing import Any
 
-from ..core import Eq, Parameter, RealInput, positive_part
+import casadi as ca
+
+from ..core import Eq, Parameter, RealInput, Require, positive_part
 from . import edge_laws
 from .base import HydraulicTwoPort
 
-__all__ = ["VariableOrifice", "Throttle", "AnnularGap", "Leakage", "require_viscosity"]
+__all__ = ["VariableOrifice", "Throttle", "AnnularGap", "Leakage", "require_viscosity", "require_eccentricity"]
 
 
-def require_viscosity(component: Any, parameter: str, why: str, values: dict[str, float]) -> None:
-    """Refuse a laminar model whose fluid has zero viscosity.
+def require_viscosity(component: Any, parameter: str, why: str, unless: Any = None) -> Require:
+    """A laminar model needs a fluid viscosity > 0 (for ``Component.constraints``).
 
-    ``values`` is the dict given to ``Component.check``: the component's parameters plus its fluid's
-    under ``fluid.<name>`` (so an override ``params={"fluid.eta": 0}`` is refused too).
+    The condition reads the fluid's ``eta`` symbol, so an override ``params={"fluid.eta": 0}`` is
+    refused too. ``unless`` is a condition under which the model is not used (``C_leak <= 0``).
     """
-    eta = values.get("fluid.eta")
-    if eta is None:
-        fl = component.fluid
-        if fl is None:
-            return
-        eta = fl.parameters["eta"]
-    if not eta > 0:
-        component.refuse(parameter, f"{why} needs a fluid viscosity > 0, but the fluid's eta = {eta!r} Pa s; "
-                                    "give the fluid a viscosity (Fluid(eta=...))")
+    ok = component.fluid.eta > 0
+    if unless is not None:
+        ok = ca.logic_or(unless, ok)
+    return Require(ok, parameter, f"{why} needs a fluid viscosity > 0, but the fluid's eta = {{fluid_eta!r}} Pa s; "
+                                  "give the fluid a viscosity (Fluid(eta=...))")
 
 
-def _check_eccentricity(component: Any, values: dict[str, float]) -> None:
-    if values["ecc"] > values["dr"]:
-        component.refuse("ecc", f"eccentricity {values['ecc']!r} m exceeds the radial clearance "
-                                f"dr = {values['dr']!r} m; it must lie in [0, dr]")
+def require_eccentricity(component: Any) -> Require:
+    """Eccentricity within the radial clearance, ``0 <= ecc <= dr``."""
+    return Require(component.ecc <= component.dr, "ecc",
+                   "eccentricity {ecc!r} m exceeds the radial clearance dr = {dr!r} m; it must lie in [0, dr]")
 
 
 class VariableOrifice(HydraulicTwoPort):
@@ -89,8 +87,8 @@ class Throttle(HydraulicTwoPort):
     D = Parameter(1e-3, "m", positive=True, description="channel diameter")
     l = Parameter(0.01, "m", positive=True, description="channel length")  # noqa: E741 - thesis name
 
-    def check(self, values: dict[str, float]) -> None:
-        require_viscosity(self, "l", "a laminar throttle", values)
+    def constraints(self) -> list[Require]:
+        return [require_viscosity(self, "l", "a laminar throttle")]
 
     def flow_equation(self) -> Eq:
         return Eq(self.flow(), edge_laws.throttle_flow(self.a.p, self.b.p, D=self.D, l=self.l,
@@ -124,9 +122,8 @@ class AnnularGap(HydraulicTwoPort):
     l = Parameter(0.01, "m", positive=True, description="gap length")  # noqa: E741 - thesis name
     ecc = Parameter(0.0, "m", bounds=(0.0, None), description="eccentricity of the piston")
 
-    def check(self, values: dict[str, float]) -> None:
-        _check_eccentricity(self, values)
-        require_viscosity(self, "dr", "a laminar annular gap", values)
+    def constraints(self) -> list[Require]:
+        return [require_eccentricity(self), require_viscosity(self, "dr", "a laminar annular gap")]
 
     def flow_equation(self) -> Eq:
         return Eq(self.flow(), edge_laws.annular_gap_flow(self.a.p, self.b.p, D=self.D, dr=self.dr, l=self.l,
@@ -164,9 +161,8 @@ class Leakage(HydraulicTwoPort):
     dr = Parameter(15e-6, "m", positive=True, description="gap height")
     ecc = Parameter(0.0, "m", bounds=(0.0, None), description="eccentricity")
 
-    def check(self, values: dict[str, float]) -> None:
-        _check_eccentricity(self, values)
-        require_viscosity(self, "dr", "leakage through a laminar gap", values)
+    def constraints(self) -> list[Require]:
+        return [require_eccentricity(self), require_viscosity(self, "dr", "leakage through a laminar gap")]
 
     def flow_equation(self) -> Eq:
         fl = self.fluid

@@ -48,8 +48,8 @@ class Step(Component):
     def equations(self) -> Iterable[Eq]:
         return [Eq(self.y, self.offset + ca.if_else(time >= self.t0, self.height, 0.0))]
 
-    def breakpoints(self, values: dict[str, float]) -> list[float]:
-        return [values["t0"]]
+    def breakpoints(self) -> list:
+        return [self.t0]
 
 
 class Ramp(Component):
@@ -75,8 +75,8 @@ class Ramp(Component):
         frac = ca.fmin(ca.fmax((time - self.t0) / self.duration, 0.0), 1.0)
         return [Eq(self.y, self.offset + self.height * frac)]
 
-    def breakpoints(self, values: dict[str, float]) -> list[float]:
-        return [values["t0"], values["t0"] + values["duration"]]
+    def breakpoints(self) -> list:
+        return [self.t0, self.t0 + self.duration]
 
 
 class Sine(Component):
@@ -107,8 +107,8 @@ class Sine(Component):
         wave = self.amplitude * ca.sin(2 * ca.pi * self.f * (time - self.t0) + self.phase)
         return [Eq(self.y, self.offset + ca.if_else(time >= self.t0, wave, 0.0))]
 
-    def breakpoints(self, values: dict[str, float]) -> list[float]:
-        return [values["t0"]] if values["t0"] > 0 else []
+    def breakpoints(self) -> list:
+        return [self.t0]      # one at or before the start of a run is dropped by simulate
 
 
 class Table(Component):
@@ -145,7 +145,7 @@ class Table(Component):
         expr = expr - prev * ca.fmax(time - self.times[-1], 0.0)
         return [Eq(self.y, expr)]
 
-    def breakpoints(self, values: dict[str, float]) -> list[float]:
+    def breakpoints(self) -> list:
         return [float(t) for t in self.times]
 
 

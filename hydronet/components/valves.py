@@ -16,7 +16,7 @@ from __future__ import annotations
 import math
 from typing import Any, Iterable
 
-from ..core import Component, Eq, Flange, HydraulicPort, Parameter, RealInput, Variable, der
+from ..core import Component, Eq, Flange, HydraulicPort, Parameter, RealInput, Require, Variable, der
 from . import edge_laws
 from .base import HydraulicTwoPort
 from .edges import GEOMETRIES, POSITIONS, Configurable, leakage_flag
@@ -110,8 +110,8 @@ class SpoolBody(SpoolDynamics, Component):
     p_back = Parameter(1e5, "Pa", description="pressure in the spring chamber")
     v = Variable(0.0, nominal=0.1, unit="m/s", description="spool velocity")
 
-    def check(self, values: dict[str, float]) -> None:
-        self.check_stops(values)
+    def constraints(self) -> list[Require]:
+        return self.stop_constraints()
 
     def equations(self) -> Iterable[Eq]:
         x = self.flange.s
@@ -182,8 +182,8 @@ class SpoolValve3Way(Configurable, Component):
         """Extra flows into the valve at P, A and T from spool chambers (none here)."""
         return 0.0, 0.0, 0.0
 
-    def check(self, values: dict[str, float]) -> None:
-        self.check_geometry(values)
+    def constraints(self) -> list[Require]:
+        return self.geometry_constraints()
 
     def equations(self) -> Iterable[Eq]:
         x = self.spool_position()
@@ -286,15 +286,12 @@ class PressureControlValve(SpoolDynamics, SpoolValve3Way):
     def chamber_flows(self) -> tuple[Any, Any, Any]:
         return 0.0, -self.A_F * self.v, self.A_F * self.v
 
-    def check(self, values: dict[str, float]) -> None:
-        super().check(values)
-        self.check_stops(values)
-        if values["u_PA"] >= values["x_max"]:
-            self.refuse("u_PA", f"overlap {values['u_PA']!r} m is not less than the stroke x_max = "
-                                f"{values['x_max']!r} m: the supply edge can never open")
-        if values["u_AT"] >= -values["x_min"]:
-            self.refuse("u_AT", f"overlap {values['u_AT']!r} m is not less than the stroke -x_min = "
-                                f"{-values['x_min']!r} m: the tank edge can never open")
+    def constraints(self) -> list[Require]:
+        return [*super().constraints(), *self.stop_constraints(),
+                Require(self.u_PA < self.x_max, "u_PA", "overlap {u_PA!r} m is not less than the stroke "
+                        "x_max = {x_max!r} m: the supply edge can never open"),
+                Require(self.u_AT < -self.x_min, "u_AT", "overlap {u_AT!r} m is not less than the stroke "
+                        "-x_min = {-x_min!r} m: the tank edge can never open", show={"-x_min": -self.x_min})]
 
 
 class RegulatorValve(SpoolSpring, SpoolValve3Way):
@@ -403,16 +400,14 @@ class RegulatorValve(SpoolSpring, SpoolValve3Way):
     def chamber_flows(self) -> tuple[Any, Any, Any]:
         return self.A_F * self.v, 0.0, -self.A_F * self.v
 
-    def check(self, values: dict[str, float]) -> None:
-        super().check(values)
-        if values["u_PA"] >= values["h_max"]:
-            self.refuse("h_max", f"travel {values['h_max']!r} m beyond the land centre does not exceed the "
-                                 f"overlap u_PA = {values['u_PA']!r} m: the edge P -> A can never open")
-        if values["u_AT"] >= values["l_R"]:
-            self.refuse("u_AT", f"overlap {values['u_AT']!r} m is not less than l_R = {values['l_R']!r} m: "
-                                "the edge A -> T can never open")
-        if values["eps_stop"] > 0.1 * values["l_R"]:
-            self.refuse("eps_stop", f"smoothing width {values['eps_stop']!r} m is more than a tenth of l_R")
+    def constraints(self) -> list[Require]:
+        return [*super().constraints(),
+                Require(self.u_PA < self.h_max, "h_max", "travel {h_max!r} m beyond the land centre does not "
+                        "exceed the overlap u_PA = {u_PA!r} m: the edge P -> A can never open"),
+                Require(self.u_AT < self.l_R, "u_AT", "overlap {u_AT!r} m is not less than l_R = {l_R!r} m: "
+                        "the edge A -> T can never open"),
+                Require(self.eps_stop <= 0.1 * self.l_R, "eps_stop",
+                        "smoothing width {eps_stop!r} m is more than a tenth of l_R")]
 
 
 # --------------------------------------------------------------------------------------------

@@ -15,9 +15,9 @@ import casadi as ca
 from ..errors import ModelError, ParameterError
 from .declarations import Parameter, Variable
 from .ports import Port, PortDeclaration
-from .symbols import DerivativeRegistry
+from .context import Binding, binding, path_of
 
-__all__ = ["Component", "Eq", "Binding"]
+__all__ = ["Component", "Eq", "Binding", "Require"]
 
 
 class Eq:
@@ -42,14 +42,6 @@ class Eq:
 
     def __repr__(self) -> str:
         return f"Eq({self.residual} == 0)" + (f" [{self.origin}]" if self.origin else "")
-
-
-@dataclass
-class Binding:
-    """Symbols of one bound component instance (filled by the flattener)."""
-
-    path: str
-    symbols: dict[str, ca.SX] = field(default_factory=dict)
 
 
 class Component:
@@ -94,10 +86,8 @@ class Component:
         self._start_values = {n: v.start for n, v in self._variables.items()}
         self._ports = {n: Port(self, d) for n, d in self._port_decls.items()}
         self._explicit_starts: set[str] = set()
-        self._binding: Binding | None = None
-        self._path: str | None = None
+        self._name: str | None = None       # the name it was added under (set by Circuit.add)
         self._own_fluid = kwargs.pop("fluid", None)
-        self._active_fluid = None
         #: per-instance units of port variables ('y', 'port.p'), e.g. a Step used as a force in N
         self._units: dict[str, str] = {}
         for local, unit in (kwargs.pop("units", None) or {}).items():
@@ -145,7 +135,10 @@ class Component:
     @property
     def fluid(self):
         """The fluid this component uses: its own (``fluid=``) or, while compiling, the circuit's."""
-        return self._active_fluid if self._active_fluid is not None else self._own_fluid
+        b = binding(self)
+        if b is not None and b.fluid is not None:
+            return b.fluid
+        return self._own_fluid
 
     @property
     def parameters(self) -> dict[str, float]:
@@ -161,49 +154,51 @@ class Component:
         """Return the component's equations; port flows count as given by the connections."""
         return []
 
-    def check(self, values: dict[str, float]) -> None:
-        """Check relations between parameter values; raise via ``self.refuse``.
+    def constraints(self) -> Iterable["Require"]:
+        """Relations between parameter values that must hold, as :class:`Require` objects.
 
-        ``values`` maps local parameter names to the values being used (defaults and overrides).
+        Called while the circuit compiles, so parameters (``self.eps``, ``self.fluid.eta``) are
+        CasADi symbols: the conditions become one compiled function of the parameter vector,
+        checked by ``System.param_vector`` for every override (and inside an exported FMU).
         """
-
-    def breakpoints(self, values: dict[str, float]) -> list[float]:
-        """Times [s] at which this component's equations are non-smooth (input steps)."""
         return []
 
-    def refuse(self, parameter: str, why: str) -> None:
-        """Raise a ParameterError that names this component and the parameter."""
-        where = self._path or type(self).__name__
-        raise ParameterError(f"{where}.{parameter}: {why}")
+    def breakpoints(self) -> list[Any]:
+        """Times [s] at which this component's equations are non-smooth (input steps).
 
-    # -- binding (used by the flattener) ---------------------------------------------------
-    def _bind(self, path: str, registry: DerivativeRegistry) -> Binding:
-        if self._binding is not None:
-            raise ModelError(f"component {type(self).__name__} is used twice ({self._path} and {path}); "
-                             "create one instance per place")
-        self._path = path
-        binding = Binding(path)
-        for name in self._parameters:
-            binding.symbols[name] = ca.SX.sym(f"{path}.{name}")
-        for name in self._variables:
-            sym = ca.SX.sym(f"{path}.{name}")
-            registry.add(sym)
-            binding.symbols[name] = sym
-        for port in self._ports.values():
-            syms = {}
-            for pv in port.declaration.variables():
-                sym = ca.SX.sym(f"{path}.{port.name}.{pv.name}" if pv.name else f"{path}.{port.name}")
-                registry.add(sym)
-                syms[pv.name] = sym
-            port._symbols = syms
-        self._binding = binding
-        return binding
+        Called while the circuit compiles: return expressions of parameters (``[self.t0]``) or
+        numbers; they stay tunable (``System.breakpoints(p)`` evaluates them).
+        """
+        return []
 
-    def _unbind(self) -> None:
-        self._binding = None
-        for port in self._ports.values():
-            port._symbols = None
+    @property
+    def path(self) -> str | None:
+        """Path of this instance while its circuit compiles, else the name it was added under."""
+        return path_of(self)
 
     def __repr__(self) -> str:
-        where = f" at {self._path}" if self._path else ""
-        return f"<{type(self).__name__}{where}>"
+        return f"Eq({self.residual} == 0)" + (f" [{self.origin}]" if self.origin else "")
+
+
+@dataclass(frozen=True)
+class Require:
+    """A parameter relation a component needs (returned by ``Component.constraints``).
+
+    Parameters
+    ----------
+    condition : casadi.SX
+        Expression of parameters that is nonzero (true) when the values are acceptable, e.g.
+        ``self.eps <= 0.1 * self.x_fill``.
+    parameter : str
+        Local name of the parameter the message blames.
+    message : str
+        Why the values are refused, as a ``str.format`` template over the component's local
+        parameter names and its fluid's as ``fluid_<name>`` (``"{eps!r} m exceeds ..."``).
+    show : dict of str to casadi.SX, optional
+        Further named expressions of parameters the message quotes (``{"n_N*a4": n_N*a4}``).
+    """
+
+    condition: Any
+    parameter: str
+    message: str
+    show: dict[str, Any] = field(default_factory=dict)

@@ -22,10 +22,11 @@ class _Declaration:
         self.name = name
 
     def _symbol(self, instance: Any):
-        binding = instance.__dict__.get("_binding")
-        if binding is None:
+        from .context import binding
+        b = binding(instance)
+        if b is None:
             return None
-        return binding.symbols[self.name]
+        return b.symbols[self.name]
 
 
 class Parameter(_Declaration):

@@ -110,13 +110,13 @@ class Port:
         self.declaration = declaration
         self.name = declaration.name
         self.kind = declaration.kind
-        self._symbols: dict[str, ca.SX] | None = None
 
     # -- identity --------------------------------------------------------------------------
     @property
     def path(self) -> str:
         """Dotted path of the port (component path + port name)."""
-        base = getattr(self.owner, "_path", None) or type(self.owner).__name__
+        from .context import path_of
+        base = path_of(self.owner) or type(self.owner).__name__
         return f"{base}.{self.name}"
 
     def __repr__(self) -> str:
@@ -128,13 +128,20 @@ class Port:
 
     # -- symbols ---------------------------------------------------------------------------
     def __getattr__(self, item: str):
-        syms = self.__dict__.get("_symbols")
         kind = self.__dict__.get("kind")
+        syms = self._symbols if kind is not None else None
         if kind is not None and not kind.signal and item in {v.name for v in kind.variables}:
             if syms is None:
                 raise AttributeError(f"port {self.path}: '{item}' is symbolic only while the circuit compiles")
             return syms[item]
         raise AttributeError(item)
+
+    @property
+    def _symbols(self) -> dict[str, ca.SX] | None:
+        """This port's symbols in the active compile (None outside one)."""
+        from .context import binding
+        b = binding(self.__dict__["owner"])
+        return None if b is None else b.ports[self.__dict__["name"]]
 
     @property
     def value(self) -> ca.SX:

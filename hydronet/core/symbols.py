@@ -1,7 +1,7 @@
 """Symbols shared by every equation: simulation time and the derivative operator ``der``.
 
-Variables get a paired derivative symbol when a component is bound into a circuit; ``der``
-looks it up. ``der`` of an expression applies the chain rule over the variables it contains,
+Variables get a paired derivative symbol when a component is bound into a circuit (in the
+thread's :class:`~hydronet.core.context.BindingContext`); ``der`` looks it up there. ``der`` of an expression applies the chain rule over the variables it contains,
 so ``der(V0 + A*x)`` is ``A*der(x)`` (parameters are constant in time, ``der(time) = 1``).
 """
 from __future__ import annotations
@@ -10,43 +10,18 @@ from typing import Any
 
 import casadi as ca
 
-__all__ = ["time", "der", "DerivativeRegistry"]
+__all__ = ["time", "der"]
 
 #: Simulation time t [s]; use it in equations of time-dependent components.
 time: ca.SX = ca.SX.sym("time")
 
 
-class DerivativeRegistry:
-    """Maps a variable symbol name to its derivative symbol, for the circuit being compiled."""
-
-    def __init__(self) -> None:
-        self._der: dict[str, ca.SX] = {}
-        self._var: dict[str, ca.SX] = {}
-
-    def add(self, var: ca.SX) -> ca.SX:
-        """Create and return the derivative symbol ``der(name)`` of ``var``."""
-        name = var.name()
-        d = ca.SX.sym(f"der({name})")
-        self._der[name] = d
-        self._var[name] = var
-        return d
-
-    def derivative_of(self, name: str) -> ca.SX | None:
-        """Derivative symbol of the variable named ``name``, or None (a parameter or time)."""
-        return self._der.get(name)
-
-    def items(self):
-        """(variable, derivative) symbol pairs in registration order."""
-        return [(self._var[k], v) for k, v in self._der.items()]
-
-
-_active: list[DerivativeRegistry] = []
-
-
-def _registry() -> DerivativeRegistry:
-    if not _active:
+def _context():
+    from .context import current_context
+    ctx = current_context()
+    if ctx is None:
         raise RuntimeError("der() can only be used inside Component.equations(), while a circuit compiles")
-    return _active[-1]
+    return ctx
 
 
 def der(expr: Any) -> ca.SX:
@@ -65,7 +40,7 @@ def der(expr: Any) -> ca.SX:
     if hasattr(expr, "__SX__"):
         expr = expr.__SX__()
     expr = ca.SX(expr)
-    reg = _registry()
+    reg = _context()
     if expr.is_symbolic() and expr.numel() == 1:
         d = reg.derivative_of(expr.name())
         if d is not None:

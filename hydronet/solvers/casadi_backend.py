@@ -23,45 +23,23 @@ class CasadiBackend:
         self.prob, self.solver = prob, solver
         s = prob.system
         self.opts = {"abstol": atol, "reltol": rtol, "max_num_steps": 200000, "show_eval_warnings": False}
-        self._cache: dict[tuple, ca.Function] = {}
         self.max_step = max_step
         self.stats: dict[str, float] = {}
-        np_, nu = len(s.parameters), len(s.inputs)
-        if solver == "cvodes" and s.nz:
-            rhs, _, _ = prob.explicit_scaled()
-            tau, xs = ca.MX.sym("tau"), ca.MX.sym("xs", s.nx)
-            P = ca.MX.sym("P", np_ + nu + 2)
-            p, u, ta, L = P[:np_], P[np_:np_ + nu], P[np_ + nu], P[np_ + nu + 1]
-            self.dae = {"x": xs, "p": P, "t": tau, "ode": L * rhs(ta + tau * L, xs, p, u)}
-        else:
-            t, xs, zs, p, u = prob.sym
-            tau = ca.SX.sym("tau")
-            ta, L = ca.SX.sym("ta"), ca.SX.sym("L")
-            ode = ca.substitute(prob.ode_s, t, ta + tau * L) * L
-            P = ca.vertcat(p, u, ta, L)
-            self.dae = {"x": xs, "p": P, "t": tau, "ode": ode}
-            if solver == "idas":
-                if s.nz:
-                    self.dae["z"] = zs
-                    self.dae["alg"] = ca.substitute(prob.alg_s, t, ta + tau * L)
-                # IDAS needs the initial state derivative: IDACalcIC alone fails on the steep
-                # start-up transients of hydraulics, so it is given exactly (option init_xdot)
-                self._xdot0 = ca.Function("xdot0", [xs, zs, P], [ca.substitute(ode, tau, 0)])
+        self.dae, self._xdot0 = s.cache.get(("segment_dae", solver), lambda: _segment_dae(prob, solver))
         self.has_z = "z" in self.dae
 
     def _integrator(self, taus: tuple[float, ...], length: float, xdot0: list[float] | None = None) -> ca.Function:
-        key = taus + ((round(self.max_step / length, 12),) if self.max_step else ())
-        f = None if xdot0 is not None else self._cache.get(key)
-        if f is None:
-            opts = dict(self.opts)
-            if xdot0 is not None:
-                opts["init_xdot"] = xdot0
-                opts["calc_ic"] = self.prob.system.nz > 0
-            if self.max_step:
-                opts["max_step_size"] = self.max_step / length
-            f = ca.integrator("segment", self.solver, self.dae, 0.0, list(taus), opts)
-            self._cache[key] = f
-        return f
+        rel_step = round(self.max_step / length, 12) if self.max_step else None
+        opts = dict(self.opts)
+        if rel_step:
+            opts["max_step_size"] = rel_step
+        if xdot0 is not None:      # idas: the start derivative is an option, so no reuse
+            opts["init_xdot"] = xdot0
+            opts["calc_ic"] = self.prob.system.nz > 0
+            return ca.integrator("segment", self.solver, self.dae, 0.0, list(taus), opts)
+        key = ("integrator", self.solver, self.opts["reltol"], self.opts["abstol"], rel_step, taus)
+        return self.prob.system.cache.get(
+            key, lambda: ca.integrator("segment", self.solver, self.dae, 0.0, list(taus), opts), per_thread=True)
 
     def run(self, ta: float, tb: float, t_out: np.ndarray, xs0: np.ndarray, zs0: np.ndarray,
             p: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -86,6 +64,33 @@ class CasadiBackend:
         nz = self.prob.system.nz
         zs = (np.array(out["zf"]).reshape(nz, len(t_out)).T if self.has_z else np.zeros((len(t_out), nz)))
         return xs, zs
+
+
+def _segment_dae(prob: ScaledProblem, solver: str) -> tuple[dict, ca.Function | None]:
+    """The DAE of one segment in normalized time, and (idas) its exact start derivative."""
+    s = prob.system
+    np_, nu = len(s.parameters), len(s.inputs)
+    if solver == "cvodes" and s.nz:
+        rhs, _, _ = prob.explicit_scaled()
+        tau, xs = ca.MX.sym("tau"), ca.MX.sym("xs", s.nx)
+        P = ca.MX.sym("P", np_ + nu + 2)
+        p, u, ta, L = P[:np_], P[np_:np_ + nu], P[np_ + nu], P[np_ + nu + 1]
+        return {"x": xs, "p": P, "t": tau, "ode": L * rhs(ta + tau * L, xs, p, u)}, None
+    t, xs, zs, p, u = prob.sym
+    tau = ca.SX.sym("tau")
+    ta, L = ca.SX.sym("ta"), ca.SX.sym("L")
+    ode = ca.substitute(prob.ode_s, t, ta + tau * L) * L
+    P = ca.vertcat(p, u, ta, L)
+    dae = {"x": xs, "p": P, "t": tau, "ode": ode}
+    xdot0 = None
+    if solver == "idas":
+        if s.nz:
+            dae["z"] = zs
+            dae["alg"] = ca.substitute(prob.alg_s, t, ta + tau * L)
+        # IDAS needs the initial state derivative: IDACalcIC alone fails on the steep
+        # start-up transients of hydraulics, so it is given exactly (option init_xdot)
+        xdot0 = ca.Function("xdot0", [xs, zs, P], [ca.substitute(ode, tau, 0)])
+    return dae, xdot0
 
 
 class _Failure(RuntimeError):

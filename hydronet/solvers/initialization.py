@@ -39,16 +39,14 @@ class OperatingPoint:
 
 
 def _steady_functions(system: System):
-    cached = getattr(system, "_steady_fns", None)
-    if cached is not None:
-        return cached
-    prob = ScaledProblem(system)
-    t, xs, zs, p, u = prob.sym
-    w = ca.vertcat(xs, zs)
-    F = ca.vertcat(prob.ode_s, prob.alg_s)
-    fns = (prob, ca.Function("F", [w, t, p, u], [F]), ca.Function("J", [w, t, p, u], [ca.jacobian(F, w)]))
-    system._steady_fns = fns
-    return fns
+    """``(prob, F, J)``: the scaled residual of a steady state in w = (xs, zs) and its Jacobian (cached)."""
+    def build():
+        prob = system.cache.get("scaled_problem", lambda: ScaledProblem(system))
+        t, xs, zs, p, u = prob.sym
+        w = ca.vertcat(xs, zs)
+        F = ca.vertcat(prob.ode_s, prob.alg_s)
+        return prob, ca.Function("F", [w, t, p, u], [F]), ca.Function("J", [w, t, p, u], [ca.jacobian(F, w)])
+    return system.cache.get("steady_functions", build)
 
 
 def steady_state(system: System, *, params: dict[str, float] | None = None, start: dict[str, float] | None = None,

@@ -100,10 +100,10 @@ class ScaledProblem:
         s = self.system
         if s.nz == 0:
             return np.zeros(0)
-        if not hasattr(self, "_zsolver"):
-            tt, xx, zz, pp, uu = self.sym
-            g = ca.Function("g", [zz, ca.vertcat(tt, xx, pp, uu)], [self.alg_s])
-            self._zsolver = ca.rootfinder("z0", "newton", g, {"abstol": 1e-12, "max_iter": 100,
-                                                              "error_on_fail": False})
-        z = np.array(self._zsolver(z0, np.concatenate([[t], xs, p, u]))).ravel()
-        return z
+        solver = s.cache.get("tear_rootfinder", self._tear_rootfinder, per_thread=True)
+        return np.array(solver(z0, np.concatenate([[t], xs, p, u]))).ravel()
+
+    def _tear_rootfinder(self) -> ca.Function:
+        tt, xx, zz, pp, uu = self.sym
+        g = ca.Function("g", [zz, ca.vertcat(tt, xx, pp, uu)], [self.alg_s])
+        return ca.rootfinder("z0", "newton", g, {"abstol": 1e-12, "max_iter": 100, "error_on_fail": False})

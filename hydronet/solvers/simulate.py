@@ -222,9 +222,9 @@ class _SampledBlocks:
     """The co-simulated blocks of a system and their communication points (see core.sampled)."""
 
     def __init__(self, system: System, t0: float, t1: float) -> None:
-        from ..core.sampled import HELD_PREFIX, SampledBlock
+        from ..core.sampled import HELD_PREFIX
         self.system = system
-        self.blocks = [(path, c) for path, c in system._info["components"].items() if isinstance(c, SampledBlock)]
+        self.blocks = sorted(system.sampled.items())
         self.t0, self.t1 = t0, t1
         self._held = {}
         self._reads = {}
@@ -303,11 +303,7 @@ def _last_line(message: str) -> str:
 
 
 def _problem(system: System) -> ScaledProblem:
-    prob = getattr(system, "_scaled", None)
-    if prob is None:
-        prob = ScaledProblem(system)
-        system._scaled = prob
-    return prob
+    return system.cache.get("scaled_problem", lambda: ScaledProblem(system))
 
 
 def _grid(t0: float, t1: float, n: int, t_eval) -> np.ndarray:
