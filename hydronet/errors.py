@@ -1,9 +1,14 @@
-"""Exceptions raised by hydronet; each names the component, port or parameter at fault."""
+"""Exceptions raised by hydronet; each names the component, port or parameter at fault.
+
+Every class derives from :class:`HydronetError` and also from the builtin exception a caller
+would catch without knowing hydronet (``ValueError`` for bad values and declarations,
+``KeyError`` for unknown paths, ``RuntimeError`` for failed solves), as python-control does.
+"""
 from __future__ import annotations
 
 __all__ = [
     "HydronetError", "ModelError", "ParameterError", "ConnectionError_",
-    "StructureError", "HighIndexError", "InitializationError", "SolverError",
+    "StructureError", "HighIndexError", "InitializationError", "SolverError", "UnknownPathError",
 ]
 
 
@@ -11,7 +16,7 @@ class HydronetError(Exception):
     """Base class of every hydronet error."""
 
 
-class ModelError(HydronetError):
+class ModelError(HydronetError, ValueError):
     """A component or circuit is declared wrongly (unbalanced, bad name, bad equation)."""
 
 
@@ -19,11 +24,11 @@ class ParameterError(HydronetError, ValueError):
     """A parameter value is outside its physical range, or a parameter path is unknown."""
 
 
-class ConnectionError_(HydronetError):
+class ConnectionError_(HydronetError, ValueError):
     """Ports that cannot be connected (different kinds, foreign components)."""
 
 
-class StructureError(HydronetError):
+class StructureError(HydronetError, ValueError):
     """The flattened equations are structurally singular (over- or under-determined)."""
 
     def __init__(self, message: str, over: dict | None = None, under: dict | None = None):
@@ -38,14 +43,21 @@ class HighIndexError(StructureError):
     """The DAE has index > 1 and hydronet does not reduce this case."""
 
 
-class InitializationError(HydronetError):
+class InitializationError(HydronetError, RuntimeError):
     """The initialization problem is over-fixed, under-fixed or has no solution."""
 
 
-class SolverError(HydronetError):
+class SolverError(HydronetError, RuntimeError):
     """An integrator failed; carries the time reached and the state there."""
 
     def __init__(self, message: str, t: float, state: dict[str, float]):
         super().__init__(message)
         self.t = t
         self.state = state
+
+
+class UnknownPathError(HydronetError, KeyError):
+    """A variable, parameter or input path that the system does not have; close names are suggested."""
+
+    def __str__(self) -> str:  # KeyError would quote the message
+        return str(self.args[0]) if self.args else ""

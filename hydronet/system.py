@@ -16,7 +16,7 @@ from typing import Any, Callable, Hashable
 import casadi as ca
 import numpy as np
 
-from .errors import InitializationError, ParameterError
+from .errors import InitializationError, ParameterError, UnknownPathError
 from .util import suggest
 
 __all__ = ["System", "StateStart", "SystemLookup", "SystemCache", "ConstraintSpec"]
@@ -63,7 +63,7 @@ class SystemLookup:
         try:
             return self._output_index[path]
         except KeyError:
-            raise KeyError(f"{self.name}: no variable '{path}'{suggest(path, self.outputs)}") from None
+            raise UnknownPathError(f"{self.name}: no variable '{path}'{suggest(path, self.outputs)}") from None
 
     def state_of(self, path: str) -> tuple[int, float] | None:
         """(state index, sign) when ``path`` is a state or an alias of one, else None."""

@@ -19,6 +19,7 @@ from typing import Any, Mapping
 import casadi as ca
 import numpy as np
 
+from ..errors import UnknownPathError
 from ..solvers.initialization import OperatingPoint, steady_state
 from .linearize import linearize
 
@@ -176,7 +177,7 @@ def nondimensionalize(system: Any, references: Mapping[str, float] | str = "nomi
                 matched = [i for i, s in enumerate(system.states) if units.get(s) == key]
                 if not matched:
                     known = ", ".join(f"{s} [{units.get(s, '')}]" for s in system.states)
-                    raise KeyError(f"nondimensionalize: '{key}' is neither a state nor the unit of a state; "
+                    raise UnknownPathError(f"nondimensionalize: '{key}' is neither a state nor the unit of a state; "
                                    f"states: {known}")
                 for i in matched:
                     if np.isnan(x_ref[i]):
@@ -186,7 +187,7 @@ def nondimensionalize(system: Any, references: Mapping[str, float] | str = "nomi
     p_ref = {str(k): float(v) for k, v in (parameters or {}).items()}
     for k, v in p_ref.items():
         if k not in system.parameters:
-            raise KeyError(f"nondimensionalize: unknown parameter '{k}'")
+            raise UnknownPathError(f"nondimensionalize: unknown parameter '{k}'")
         if not v > 0:
             raise ValueError(f"nondimensionalize: reference of parameter '{k}' must be > 0, got {v!r}")
     if op is None:

@@ -343,7 +343,7 @@ class FMUSampledBlock(SampledBlock):
 
     # -- helpers -------------------------------------------------------------------------------
     def _where(self) -> str:
-        return f"{self._path or type(self).__name__} ({self.block.path.name})"
+        return f"{self.path or type(self).__name__} ({self.block.path.name})"
 
     def _fail(self, what: str, exc: BaseException, t: float | None = None) -> FMUError:
         at = f" at t = {t:.6g} s" if t is not None else ""
@@ -392,7 +392,7 @@ class FMUSampledBlock(SampledBlock):
         md = self.block._md
         ident = md.coSimulation.modelIdentifier
         unzipdir = str(self.block._unzip_directory())
-        name = self._path or ident
+        name = self.path or ident
         self.messages.clear()
         try:
             if self._fmi3:
