@@ -6,6 +6,7 @@ functions of the resulting :class:`~hydronet.system.System`.
 """
 from __future__ import annotations
 
+import gc
 import time as _time
 from typing import Any
 
@@ -45,10 +46,18 @@ def compile(circuit: Circuit, *, name: str | None = None) -> System:  # noqa: A0
     if not isinstance(circuit, Circuit):
         raise ModelError(f"compile() takes a Circuit, got {type(circuit).__name__}")
     t0 = _time.perf_counter()
-    flat = flatten(circuit)
-    lowered = _lower_constraints(flat)
-    _check_defaults(flat, lowered)
-    system = _build(flat, name or circuit.name, lowered)
+    # the symbolic graph is millions of small objects without reference cycles; the cyclic
+    # collector rescanning it is a third of the compile time at 10^4 states
+    gc_was_enabled = gc.isenabled()
+    gc.disable()
+    try:
+        flat = flatten(circuit)
+        lowered = _lower_constraints(flat)
+        _check_defaults(flat, lowered)
+        system = _build(flat, name or circuit.name, lowered)
+    finally:
+        if gc_was_enabled:
+            gc.enable()
     return system.with_compile_time(_time.perf_counter() - t0)
 
 
@@ -112,7 +121,8 @@ def _build(flat: FlatModel, name: str, lowered: tuple) -> System:
     present = {s.name() for e in al.equations for s in ca.symvar(e.residual)}
     roots = sorted({r for r, _ in al.root.values()} - set(al.bound))
     states = sorted(r for r in roots if flat.derivatives[r].name() in present)
-    algebraic = [r for r in roots if r not in states]
+    state_set = set(states)
+    algebraic = [r for r in roots if r not in state_set]
     unknowns = [flat.derivatives[s].name() for s in states] + algebraic
     owner_of = {u: flat.variables[der_to_var.get(u, u)].owner for u in unknowns}
 
@@ -129,10 +139,12 @@ def _build(flat: FlatModel, name: str, lowered: tuple) -> System:
     xdot = ca.vcat([solved.solution[flat.derivatives[s].name()] for s in states]) if states else ca.SX(0, 1)
     g = ca.vcat(solved.residuals) if solved.residuals else ca.SX(0, 1)
 
+    direct = state_set | set(solved.tears) | set(flat.inputs)     # sets: O(1) lookups at 10^4 states
+
     def value_of(root: str) -> ca.SX:
         if root in al.bound:
             return al.bound[root]
-        if root in states or root in solved.tears or root in flat.inputs:
+        if root in direct:
             return symbols[root]
         return solved.solution[root]
 
@@ -214,7 +226,7 @@ def structure_report(name: str, flat: FlatModel, al: Any, bl: Any, states: list[
 
 
 def _group(al, root: str) -> list[str]:
-    return [v for v, (r, _) in al.root.items() if r == root]
+    return al.members(root)
 
 
 def _nominal(flat: FlatModel, al, root: str) -> float:

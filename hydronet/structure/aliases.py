@@ -31,12 +31,40 @@ class AliasResult:
     state_candidates: set[str] = field(default_factory=set)
 
     def members(self, root: str) -> list[str]:
-        """Every variable path that is an alias of ``root`` (root included)."""
-        return sorted(v for v, (r, _) in self.root.items() if r == root)
+        """Every variable path that is an alias of ``root`` (root included), sorted.
+
+        The inverse of ``root`` is built once (O(n)), so a call costs O(group size), not O(n).
+        """
+        index = self.__dict__.get("_members")
+        if index is None or index[0] is not self.root or index[1] != len(self.root):
+            groups: dict[str, list[str]] = {}
+            for v in sorted(self.root):
+                groups.setdefault(self.root[v][0], []).append(v)
+            index = (self.root, len(self.root), groups)
+            self.__dict__["_members"] = index
+        return list(index[2].get(root, []))
 
 
 def _names(expr: ca.SX) -> list[str]:
     return [s.name() for s in ca.symvar(expr)]
+
+
+def _plain_alias(r: ca.SX) -> float | None:
+    """``sign`` when ``r`` is literally ``a - b`` (sign +1: a = b) or ``a + b`` (-1: a = -b) of two
+    distinct symbols, else None. Connection equations have this form; recognising it from the
+    top node skips the five CasADi calls of the general affine test (the same result)."""
+    if r.n_dep() != 2:
+        return None
+    if r.is_op(ca.OP_SUB):
+        sign = 1.0
+    elif r.is_op(ca.OP_ADD):
+        sign = -1.0
+    else:
+        return None
+    a, b = r.dep(0), r.dep(1)
+    if not (a.is_symbolic() and b.is_symbolic()) or a.name() == b.name():
+        return None
+    return sign
 
 
 def eliminate_aliases(flat: FlatModel) -> AliasResult:
@@ -73,13 +101,37 @@ def eliminate_aliases(flat: FlatModel) -> AliasResult:
         return (0 if v in state_cand else 1, 0 if v in preferred else 1, 0 if info.kind == "internal" else 1,
                 v.count("."), v)
 
+    def _merge(eq: FlatEquation, vs: list[str], sign: float) -> None:
+        """Record ``vs[0] = sign * vs[1]`` in the union-find."""
+        (ra, sa), (rb, sb) = find(vs[0]), find(vs[1])
+        if ra == rb:
+            raise StructureError(
+                f"over-determined: {eq.text()} repeats a relation already implied by other connections "
+                f"between {vs[0]} and {vs[1]} (a closed loop of rigid connections); remove one connection",
+                over={eq.owner: [eq.label]})
+        # a = sa*ra, b = sb*rb, a = sign*b  ->  ra = sign*sb/sa * rb
+        rel = sign * sb / sa
+        keep, drop, s_drop = (ra, rb, 1.0 / rel) if rank(ra) <= rank(rb) else (rb, ra, rel)
+        # drop = s_drop * keep
+        if drop in bound and keep in bound:
+            _two_fix(eq, bound[keep][1], bound[drop][1], vs)
+        parent[drop] = (keep, s_drop)
+        if drop in bound:
+            expr, src = bound.pop(drop)
+            bound[keep] = (expr / s_drop, src)
+        removed.append(eq)
+
     for eq, names in zip(flat.equations, eq_names):
         vs = [n for n in names if n in var_names]
         if any(n in der_to_var for n in names) or len(vs) not in (1, 2):
             kept.append(eq)
             continue
-        vsym = ca.vcat([flat.symbols[n] for n in vs])
         r = eq.residual
+        sign = _plain_alias(r) if len(vs) == 2 and len(names) == 2 else None
+        if sign is not None:
+            _merge(eq, vs, sign)
+            continue
+        vsym = ca.vcat([flat.symbols[n] for n in vs])
         if not ca.is_linear(r, vsym):
             kept.append(eq)
             continue
@@ -93,24 +145,7 @@ def eliminate_aliases(flat: FlatModel) -> AliasResult:
             if not (offset.is_zero() and abs(abs(c[0]) - abs(c[1])) == 0.0 and c[0] != 0.0):
                 kept.append(eq)
                 continue
-            sign = -c[1] / c[0]                       # a = sign * b
-            (ra, sa), (rb, sb) = find(vs[0]), find(vs[1])
-            if ra == rb:
-                raise StructureError(
-                    f"over-determined: {eq.text()} repeats a relation already implied by other connections "
-                    f"between {vs[0]} and {vs[1]} (a closed loop of rigid connections); remove one connection",
-                    over={eq.owner: [eq.label]})
-            # a = sa*ra, b = sb*rb, a = sign*b  ->  ra = sign*sb/sa * rb
-            rel = sign * sb / sa
-            keep, drop, s_drop = (ra, rb, 1.0 / rel) if rank(ra) <= rank(rb) else (rb, ra, rel)
-            # drop = s_drop * keep
-            if drop in bound and keep in bound:
-                _two_fix(eq, bound[keep][1], bound[drop][1], vs)
-            parent[drop] = (keep, s_drop)
-            if drop in bound:
-                expr, src = bound.pop(drop)
-                bound[keep] = (expr / s_drop, src)
-            removed.append(eq)
+            _merge(eq, vs, -c[1] / c[0])             # a = sign * b
         else:
             if c[0] == 0.0:
                 kept.append(eq)

@@ -90,12 +90,44 @@ def solve_blocks(inc: Incidence, assign: list[int], symbols: dict[str, ca.SX]) -
 
 def _affine_solve(r: ca.SX, u: ca.SX) -> ca.SX | None:
     """``u`` from ``r(u) = 0`` when r is affine in u with a non-zero coefficient, else None."""
+    expr = _explicit_form(r, u)
+    if expr is not None:
+        return expr
     if not ca.is_linear(r, u):
         return None
     coef = ca.jacobian(r, u)
     if coef.is_zero():
         return None
     return -ca.substitute(r, u, ca.SX(0)) / coef
+
+
+def _explicit_form(r: ca.SX, u: ca.SX) -> ca.SX | None:
+    """Fast path of :func:`_affine_solve` for the forms components write, read off the top nodes:
+    ``u - e``, ``e - u``, ``k*u - e`` and ``e - k*u`` (``k``, ``e`` free of ``u``, ``k`` not a
+    structural zero). ``ca.is_linear`` + ``ca.jacobian`` cost ~0.5 ms per call (each builds a
+    Function); two ``depends_on`` checks cost ~0.1 ms. None: use the general test."""
+    if r.n_dep() != 2 or not (r.is_op(ca.OP_SUB) or r.is_op(ca.OP_ADD)):
+        return None
+    minus = r.is_op(ca.OP_SUB)
+    for side in (0, 1):
+        t, e = r.dep(side), r.dep(1 - side)
+        if t.is_symbolic() and ca.is_equal(t, u):
+            k = None
+        elif t.is_op(ca.OP_MUL) and t.n_dep() == 2 and any(
+                t.dep(i).is_symbolic() and ca.is_equal(t.dep(i), u) for i in (0, 1)):
+            k = t.dep(0) if ca.is_equal(t.dep(1), u) else t.dep(1)
+            if k.is_zero() or ca.depends_on(k, u):
+                continue
+        else:
+            continue
+        if ca.depends_on(e, u):
+            return None
+        # r = s_t*k*u + s_e*e with s_t, s_e = +-1  ->  u = -s_e*s_t*e/k
+        s_t = -1.0 if (minus and side == 1) else 1.0
+        s_e = -1.0 if (minus and side == 0) else 1.0
+        val = e if s_t * s_e < 0 else -e
+        return val if k is None else val / k
+    return None
 
 
 def _tear(res: list[ca.SX], unknowns: list[str], symbols: dict[str, ca.SX],
