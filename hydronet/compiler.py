@@ -40,8 +40,9 @@ def compile(circuit: Circuit, *, name: str | None = None) -> System:  # noqa: A0
     ------
     ParameterError
         A parameter value outside its physical range (component and parameter named).
-    ModelError, StructureError, HighIndexError
-        Unbalanced components, structurally singular or high-index equations.
+    ModelError, ConnectionError_, StructureError, HighIndexError
+        Unbalanced components, bad connections, structurally singular or high-index equations
+        (all are ``ValueError`` subclasses).
     """
     if not isinstance(circuit, Circuit):
         raise ModelError(f"compile() takes a Circuit, got {type(circuit).__name__}")

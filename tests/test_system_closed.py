@@ -159,3 +159,21 @@ def test_constraints_may_read_only_parameters():
     c.add("b", Bad())
     with pytest.raises(ModelError, match="other than parameters"):
         hn.compile(c)
+
+
+def test_component_repr_names_class_and_path():
+    c = hn.Circuit("r")
+    v = c.add("vol", hn.components.Volume())
+    assert repr(v) == "<Volume at vol>" and repr(hn.components.Orifice()) == "<Orifice>"
+
+
+def test_volume_fixed_by_an_external_input_is_refused():
+    """The capacitive flow would need du/dt of an external input, which is unknown (it was zero)."""
+    from hydronet.errors import StructureError
+    c = hn.Circuit("driven")
+    src = c.add("src", hn.components.ControlledPressureSource())
+    vol = c.add("v", hn.components.Volume())
+    c.connect(src.port, vol.port)
+    with pytest.raises(StructureError, match=r"v\.port\.p is fixed by src, which follows the external input"
+                                             r"\(s\) src\.u.*signal block"):
+        hn.compile(c)

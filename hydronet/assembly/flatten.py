@@ -85,8 +85,9 @@ def flatten(circuit: Circuit) -> FlatModel:
     Raises
     ------
     ModelError
-        A component's equation count does not match its unknowns (named), or a port of a
-        component outside the circuit is connected.
+        A component's equation count does not match its unknowns (named).
+    ConnectionError_
+        A port of a component outside the circuit is connected, or two signal outputs meet.
     """
     from ..components.fluid import Fluid
 
@@ -248,7 +249,7 @@ def _connect(model: FlatModel, connections: list[tuple[str, tuple[Port, ...]]]) 
             total = ca.SX(0)
             for p in ports:
                 total = total + p._symbols[var]
-            label = (f"sum of {var} at node {' ,'.join(group)} = 0" if len(ports) > 1
+            label = (f"sum of {var} at node {', '.join(group)} = 0" if len(ports) > 1
                      else f"{group[0]}.{var} = 0 (unconnected port, closed)")
             model.equations.append(FlatEquation(total, "connect", label))
 

@@ -177,7 +177,8 @@ class Component:
         return path_of(self)
 
     def __repr__(self) -> str:
-        return f"Eq({self.residual} == 0)" + (f" [{self.origin}]" if self.origin else "")
+        where = f" at {self.path}" if self.path else ""
+        return f"<{type(self).__name__}{where}>"
 
 
 @dataclass(frozen=True)

@@ -169,6 +169,8 @@ def eliminate_aliases(flat: FlatModel) -> AliasResult:
         states = [m for m in members if m in state_cand]
         if r in result.bound:
             expr = result.bound[r]
+            if states:
+                _refuse_input_driven_state(flat, states, expr, bound[r][1].owner)
             dexpr = ca.jacobian(expr, TIME) if ca.depends_on(expr, TIME) else ca.SX(0)
             for m in members:
                 s = root[m][1]
@@ -200,3 +202,15 @@ def _two_fix(eq: FlatEquation, first: FlatEquation, second: FlatEquation, vs: li
         f"(components {', '.join(owners)}); two sources cannot set the same node: remove one or put a "
         "resistance between them",
         over={o: [e.label for e in (first, second, eq) if e.owner == o] for o in owners})
+
+
+def _refuse_input_driven_state(flat: FlatModel, states: list[str], expr: ca.SX, owner: str) -> None:
+    """A state fixed to an external input would need the input's time derivative (a volume's
+    capacitive flow ``V/E*dp/dt``), which nothing provides: refuse instead of using zero."""
+    used = [k for k in flat.inputs if ca.depends_on(expr, flat.symbols[k])]
+    if used:
+        raise StructureError(
+            f"{', '.join(states)} is fixed by {owner}, which follows the external input(s) {', '.join(used)}; "
+            "its time derivative is unknown, so the flow into the capacitance cannot be computed. Drive "
+            f"{owner} from a signal block (Step, Ramp, Table, Sine) or put a resistance (Orifice, "
+            "LaminarResistance) between it and the volume", over={owner: [f"fixes {', '.join(states)}"]})
