@@ -1,7 +1,6 @@
 """``Result``: the trajectories of a simulation, indexed by dotted path."""
 from __future__ import annotations
 
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -12,34 +11,75 @@ from .util import suggest
 __all__ = ["Result"]
 
 
-@dataclass
 class Result:
     """Simulation output.
 
     ``res["vol.port.p"]`` is the trajectory of any variable or alias (port variables included);
     ``res.t`` the time grid [s]. ``res.stats`` holds solver counters; ``res.events`` the state
     events found (scipy solvers).
+
+    The outputs are computed when first asked for: a simulation stores its states (and what the
+    outputs depend on) in ``source``; reading a state (or an alias of one) takes it straight from
+    there, reading anything else, or ``values``, evaluates every output at every point once.
+    A pickled Result carries the evaluated values.
+
+    Parameters
+    ----------
+    t : numpy.ndarray
+        Output times [s], shape (n,).
+    paths : list of str
+        Output paths, the columns of ``values``.
+    values : numpy.ndarray or None
+        Shape (n, len(paths)); None when ``source`` computes them.
+    units, states, solver, stats, events, params, name
+        Units by path, state paths, solver name, solver counters, state events found
+        ``(path, t)``, parameter values by path and the system's name.
+    source : object, optional
+        Has ``outputs() -> ndarray`` (all values) and ``state_column(path) -> ndarray | None``.
     """
 
-    t: np.ndarray
-    paths: list[str]
-    values: np.ndarray                        # shape (len(t), len(paths))
-    units: dict[str, str]
-    states: list[str]
-    solver: str
-    stats: dict[str, float] = field(default_factory=dict)
-    events: list[tuple[str, float]] = field(default_factory=list)
-    params: dict[str, float] = field(default_factory=dict)
-    name: str = ""
-
-    def __post_init__(self) -> None:
+    def __init__(self, t: np.ndarray, paths: list[str], values: np.ndarray | None, units: dict[str, str],
+                 states: list[str], solver: str, stats: dict[str, float] | None = None,
+                 events: list[tuple[str, float]] | None = None, params: dict[str, float] | None = None,
+                 name: str = "", *, source: Any = None) -> None:
+        if values is None and source is None:
+            raise ValueError(f"Result of {name}: give the values or a source computing them")
+        self.t, self.paths, self.units, self.states, self.solver = t, paths, units, states, solver
+        self.stats = dict(stats or {})
+        self.events = list(events or [])
+        self.params = dict(params or {})
+        self.name = name
+        self._values, self._source = values, source
         self._index = {p: i for i, p in enumerate(self.paths)}
+
+    @property
+    def values(self) -> np.ndarray:
+        """Every output at every output time, shape (len(t), len(paths)), evaluated once."""
+        if self._values is None:
+            self._values = np.asarray(self._source.outputs(), dtype=float)
+            self._source = None
+        return self._values
+
+    def __getstate__(self) -> dict:
+        state = dict(self.__dict__)
+        state["_values"], state["_source"] = self.values, None
+        return state
+
+    def __repr__(self) -> str:
+        return (f"<Result {self.name}: {len(self.paths)} paths at {len(self.t)} times "
+                f"{self.t[0]:g} .. {self.t[-1]:g} s, solver {self.solver}>" if len(self.t) else
+                f"<Result {self.name}: empty>")
 
     def __getitem__(self, path: str) -> np.ndarray:
         try:
-            return self.values[:, self._index[path]]
+            col = self._index[path]
         except KeyError:
             raise KeyError(f"result of {self.name}: no variable '{path}'{suggest(path, self.paths)}") from None
+        if self._values is None:
+            direct = self._source.state_column(path)
+            if direct is not None:
+                return direct
+        return self.values[:, col]
 
     def __contains__(self, path: str) -> bool:
         return path in self._index

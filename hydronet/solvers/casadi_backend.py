@@ -7,90 +7,168 @@ grid; the segment start and length are parameters.
 from __future__ import annotations
 
 import re
+from typing import Callable
 
 import casadi as ca
 import numpy as np
 
-from .problem import ScaledProblem
+from .problem import FastCall, ScaledProblem
 
 __all__ = ["CasadiBackend"]
 
 
 class CasadiBackend:
-    """Integrate a :class:`ScaledProblem` with CasADi's ``cvodes`` or ``idas``."""
+    """Integrate a :class:`ScaledProblem` with CasADi's ``cvodes`` or ``idas``.
 
-    def __init__(self, prob: ScaledProblem, solver: str, rtol: float, atol: float, max_step: float | None) -> None:
+    The integrators see the hoisted problem (:meth:`ScaledProblem.hoisted`): their parameter
+    vector is ``[w; u; t_a; L]`` with ``w = pre(p)`` computed once per run, so parameter-only
+    subexpressions never enter the right-hand side. Integrators are called through
+    ``Function.buffer`` (no DM conversion of the dense output).
+    """
+
+    def __init__(self, prob: ScaledProblem, solver: str, rtol: float, atol: float, max_step: float | None,
+                 options: dict | None = None) -> None:
         self.prob, self.solver = prob, solver
         s = prob.system
         self.opts = {"abstol": atol, "reltol": rtol, "max_num_steps": 200000, "show_eval_warnings": False}
+        self.opts.update(options or {})        # further SUNDIALS options (part of the cache key)
         self.max_step = max_step
         self.stats: dict[str, float] = {}
         self.dae, self._xdot0 = s.cache.get(("segment_dae", solver), lambda: _segment_dae(prob, solver))
         self.has_z = "z" in self.dae
+        self._hoisted = prob.hoisted()
+        self._w: tuple[bytes, np.ndarray] | None = None
+        #: when set, ``on_time(t)`` is called at every step with the time reached [s]; the
+        #: integrators are then watched ones (same steps, same result; see :class:`_Probe`)
+        self.on_time: Callable[[float], None] | None = None
 
-    def _integrator(self, taus: tuple[float, ...], length: float, xdot0: list[float] | None = None) -> ca.Function:
+    def _integrator(self, taus: np.ndarray, length: float, xdot0: list[float] | None = None):
+        """(integrator, its FastCall, its progress probe or None) for the relative output grid
+        ``taus``: cached per thread (keyed by the grid's bytes, quick to hash) unless idas needs a
+        start derivative."""
         rel_step = round(self.max_step / length, 12) if self.max_step else None
         opts = dict(self.opts)
         if rel_step:
             opts["max_step_size"] = rel_step
+        watched = self.on_time is not None
+
+        def build():
+            probe = _Probe() if watched else None
+            dae = _watched(self.dae, probe) if watched else self.dae
+            f = ca.integrator("segment", self.solver, dae, 0.0, taus.tolist(), opts)
+            return f, FastCall(f), probe
         if xdot0 is not None:      # idas: the start derivative is an option, so no reuse
             opts["init_xdot"] = xdot0
             opts["calc_ic"] = self.prob.system.nz > 0
-            return ca.integrator("segment", self.solver, self.dae, 0.0, list(taus), opts)
-        key = ("integrator", self.solver, self.opts["reltol"], self.opts["abstol"], rel_step, taus)
-        return self.prob.system.cache.get(
-            key, lambda: ca.integrator("segment", self.solver, self.dae, 0.0, list(taus), opts), per_thread=True)
+            return build()
+        key = ("integrator", self.solver, tuple(sorted(self.opts.items())), rel_step, taus.tobytes(), watched)
+        return self.prob.system.cache.get(key, build, per_thread=True)
+
+    def _w_of(self, p: np.ndarray) -> np.ndarray:
+        key = p.tobytes()
+        if self._w is None or self._w[0] != key:
+            self._w = (key, self._hoisted.w(p))
+        return self._w[1]
 
     def run(self, ta: float, tb: float, t_out: np.ndarray, xs0: np.ndarray, zs0: np.ndarray,
             p: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """States (and tear variables) at ``t_out`` (all in (ta, tb], last == tb)."""
+        """States (and tear variables) at ``t_out`` (all in (ta, tb], last == tb): views of the
+        integrator's output buffers, valid until the next call."""
         L = tb - ta
-        taus = tuple(float(v) for v in np.round((t_out - ta) / L, 13))
-        P = np.concatenate([p, u, [ta, L]])
+        taus = np.round((t_out - ta) / L, 13)
+        P = np.concatenate([self._w_of(p), u, [ta, L]])
         xdot0 = np.array(self._xdot0(xs0, zs0, P)).ravel().tolist() if self.solver == "idas" else None
-        f = self._integrator(taus, L, xdot0)
-        args = {"x0": xs0, "p": P}
+        f, fc, probe = self._integrator(taus, L, xdot0)
+        if probe is not None:
+            on_time = self.on_time
+            probe.sink = lambda tau: on_time(ta + tau * L)
+        fc.set(f.index_in("x0"), xs0)
+        fc.set(f.index_in("p"), P)
         if self.has_z:
-            args["z0"] = zs0
+            fc.set(f.index_in("z0"), zs0)
         try:
-            out = f(**args)
+            out = fc()
         except RuntimeError as exc:
             raise _Failure(str(exc), ta + _tau_of(str(exc)) * L) from exc
-        st = f.stats()
+        st = fc.stats()
         for k in ("nsteps", "nfevals", "nlinsetups", "netfails", "njevals"):
             if k in st:
                 self.stats[k] = self.stats.get(k, 0) + float(st[k])
-        xs = np.array(out["xf"]).reshape(self.prob.system.nx, len(t_out)).T
-        nz = self.prob.system.nz
-        zs = (np.array(out["zf"]).reshape(nz, len(t_out)).T if self.has_z else np.zeros((len(t_out), nz)))
+        nx, nz, n = self.prob.system.nx, self.prob.system.nz, len(t_out)
+        # column-major (nx, n) buffers: point k is the k-th block of nx values
+        xs = out[f.index_out("xf")].reshape(n, nx)
+        zs = out[f.index_out("zf")].reshape(n, nz) if self.has_z else np.zeros((n, nz))
         return xs, zs
 
 
 def _segment_dae(prob: ScaledProblem, solver: str) -> tuple[dict, ca.Function | None]:
-    """The DAE of one segment in normalized time, and (idas) its exact start derivative."""
-    s = prob.system
-    np_, nu = len(s.parameters), len(s.inputs)
+    """The hoisted DAE of one segment in normalized time, and (idas) its exact start derivative."""
+    s, h = prob.system, prob.hoisted()
+    nw, nu = h.sym[3].numel(), len(s.inputs)
     if solver == "cvodes" and s.nz:
-        rhs, _, _ = prob.explicit_scaled()
+        rhs, _ = prob.explicit_hoisted()
         tau, xs = ca.MX.sym("tau"), ca.MX.sym("xs", s.nx)
-        P = ca.MX.sym("P", np_ + nu + 2)
-        p, u, ta, L = P[:np_], P[np_:np_ + nu], P[np_ + nu], P[np_ + nu + 1]
-        return {"x": xs, "p": P, "t": tau, "ode": L * rhs(ta + tau * L, xs, p, u)}, None
-    t, xs, zs, p, u = prob.sym
+        P = ca.MX.sym("P", nw + nu + 2)
+        w, u, ta, L = P[:nw], P[nw:nw + nu], P[nw + nu], P[nw + nu + 1]
+        return {"x": xs, "p": P, "t": tau, "ode": L * rhs(ta + tau * L, xs, w, u)}, None
+    t, xs, zs, w, u = h.sym
+    ode_h, alg_h, _ = h.exprs
     tau = ca.SX.sym("tau")
     ta, L = ca.SX.sym("ta"), ca.SX.sym("L")
-    ode = ca.substitute(prob.ode_s, t, ta + tau * L) * L
-    P = ca.vertcat(p, u, ta, L)
+    ode = ca.substitute(ode_h, t, ta + tau * L) * L
+    P = ca.vertcat(w, u, ta, L)
     dae = {"x": xs, "p": P, "t": tau, "ode": ode}
     xdot0 = None
     if solver == "idas":
         if s.nz:
             dae["z"] = zs
-            dae["alg"] = ca.substitute(prob.alg_s, t, ta + tau * L)
+            dae["alg"] = ca.substitute(alg_h, t, ta + tau * L)
         # IDAS needs the initial state derivative: IDACalcIC alone fails on the steep
         # start-up transients of hydraulics, so it is given exactly (option init_xdot)
         xdot0 = ca.Function("xdot0", [xs, zs, P], [ca.substitute(ode, tau, 0)])
     return dae, xdot0
+
+
+class _Probe(ca.Callback):
+    """``tau -> 0``, calling ``sink(tau)``: the quadrature of a watched integrator.
+
+    Quadratures are outside the error control (``quad_err_con`` false) and feed nothing back,
+    so a watched integrator takes exactly the steps of the plain one and returns the same states.
+    """
+
+    def __init__(self) -> None:
+        ca.Callback.__init__(self)
+        self.sink: Callable[[float], None] | None = None
+        self.construct("progress_probe", {})
+
+    def get_n_in(self) -> int:
+        return 1
+
+    def get_n_out(self) -> int:
+        return 1
+
+    def has_eval_buffer(self) -> bool:
+        return True
+
+    def eval_buffer(self, arg, res) -> int:
+        memoryview(res[0]).cast("d")[0] = 0.0
+        if self.sink is not None:
+            self.sink(memoryview(arg[0]).cast("d")[0])
+        return 0
+
+
+def _watched(dae: dict, probe: _Probe) -> dict:
+    """``dae`` as MX expressions with the probe of tau as quadrature (same values, same steps)."""
+    names = [k for k in ("x", "z", "p") if k in dae]
+    outs = [k for k in ("ode", "alg") if k in dae]
+    f = ca.Function("segment_dae", [dae["t"]] + [dae[k] for k in names], [dae[k] for k in outs])
+    tau = ca.MX.sym("tau")
+    sym = {k: ca.MX.sym(k, dae[k].sparsity()) for k in names}
+    res = f(tau, *[sym[k] for k in names])
+    res = res if isinstance(res, (list, tuple)) else [res]
+    out = {"t": tau, **sym, **dict(zip(outs, res))}
+    out["quad"] = probe(tau)
+    return out
 
 
 class _Failure(RuntimeError):

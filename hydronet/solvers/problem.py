@@ -12,7 +12,7 @@ import numpy as np
 
 from ..system import System
 
-__all__ = ["ScaledProblem", "FastCall"]
+__all__ = ["ScaledProblem", "FastCall", "Hoisted"]
 
 
 class FastCall:
@@ -42,6 +42,32 @@ class FastCall:
                 self._in[i][:] = a
         self._trigger()
         return self._out
+
+    def stats(self) -> dict:
+        """Statistics of the last call (integrators: steps, function evaluations)."""
+        return self._buf.stats()
+
+
+@dataclass(frozen=True)
+class Hoisted:
+    """The scaled problem with its parameter-only part split off (computed once per run).
+
+    ``w = pre(p)`` holds the parameters followed by every purely parametric subexpression of the
+    ODE, the loop residuals and the outputs (transition pressures, fluid factors, areas, ...);
+    ``ode``, ``alg`` and ``out`` are the scaled functions of ``(t, xs, zs, w, u)``, equal in value
+    to those of ``(t, xs, zs, p, u)`` with ``w = pre(p)``.
+    """
+
+    pre: ca.Function
+    ode: ca.Function
+    alg: ca.Function
+    out: ca.Function
+    sym: tuple          # SX symbols (t, xs, zs, w, u)
+    exprs: tuple        # SX expressions (ode, alg, out) of sym
+
+    def w(self, p: np.ndarray) -> np.ndarray:
+        """Precomputed parameter vector of ``p``."""
+        return np.asarray(self.pre(p), dtype=float).ravel()
 
 
 @dataclass
@@ -95,6 +121,49 @@ class ScaledProblem:
         yf = ca.Function("y", [t, xs, p, u], [y])
         return rhs, jac, yf
 
+    # -- the parameter-only part precomputed (what the integrators use) ---------------------
+    def hoisted(self) -> Hoisted:
+        """The hoisted split of the scaled problem (``system.cache["hoisted"]``)."""
+        return self.system.cache.get("hoisted", self._build_hoisted)
+
+    def _build_hoisted(self) -> Hoisted:
+        t, xs, zs, p, u = self.sym
+        (ode, alg, out), extracted, values = ca.extract_parametric([self.ode_s, self.alg_s, self.out], p)
+        w = ca.vertcat(p, *extracted)
+        args, names = [t, xs, zs, w, u], ["t", "xs", "zs", "w", "u"]
+        return Hoisted(pre=ca.Function("hoist_pre", [p], [ca.vertcat(p, *values)], ["p"], ["w"]),
+                       ode=ca.Function("ode_h", args, [ode], names, ["xsdot"]),
+                       alg=ca.Function("alg_h", args, [alg], names, ["res"]),
+                       out=ca.Function("out_h", args, [out], names, ["y"]),
+                       sym=(t, xs, zs, w, u), exprs=(ode, alg, out))
+
+    def explicit_hoisted(self) -> tuple[ca.Function, ca.Function]:
+        """``rhs(t, xs, w, u)`` (tear variables eliminated by Newton) and its Jacobian in xs."""
+        return self.system.cache.get("explicit_hoisted", self._build_explicit_hoisted)
+
+    def _build_explicit_hoisted(self) -> tuple[ca.Function, ca.Function]:
+        s, h = self.system, self.hoisted()
+        if s.nz == 0:
+            t, xs, _, w, u = h.sym
+            ode = h.exprs[0]
+            return (ca.Function("rhs", [t, xs, w, u], [ode]),
+                    ca.Function("jac_rhs", [t, xs, w, u], [ca.jacobian(ode, xs)]))
+        t, xs = ca.MX.sym("t"), ca.MX.sym("xs", s.nx)
+        w, u = ca.MX.sym("w", h.sym[3].numel()), ca.MX.sym("u", len(s.inputs))
+        zs = self.tear_rootfinder_hoisted()(ca.DM(s.z_guess()) / ca.DM(self.zn), ca.vertcat(t, xs, w, u))
+        rhs_e = h.ode(t, xs, zs, w, u)
+        return (ca.Function("rhs", [t, xs, w, u], [rhs_e]),
+                ca.Function("jac_rhs", [t, xs, w, u], [ca.jacobian(rhs_e, xs)]))
+
+    def tear_rootfinder_hoisted(self, abstol: float = 1e-12, max_iter: int = 50) -> ca.Function:
+        """Newton ``(zs_guess, [t; xs; w; u]) -> zs`` on the hoisted loop residuals (a new object:
+        callers cache it, per thread where it runs)."""
+        h = self.hoisted()
+        t, xs, zs, w, u = h.sym
+        g = ca.Function("g_h", [zs, ca.vertcat(t, xs, w, u)], [h.exprs[1]])
+        return ca.rootfinder("loops_h", "newton", g, {"abstol": abstol, "max_iter": max_iter,
+                                                       "error_on_fail": False})
+
     def solve_z(self, t: float, xs: np.ndarray, p: np.ndarray, u: np.ndarray, z0: np.ndarray) -> np.ndarray:
         """Consistent scaled tear variables at (t, xs) by Newton from ``z0`` (scaled)."""
         s = self.system
@@ -107,3 +176,79 @@ class ScaledProblem:
         tt, xx, zz, pp, uu = self.sym
         g = ca.Function("g", [zz, ca.vertcat(tt, xx, pp, uu)], [self.alg_s])
         return ca.rootfinder("z0", "newton", g, {"abstol": 1e-12, "max_iter": 100, "error_on_fail": False})
+
+
+class Trajectory:
+    """States along an output grid and all that the outputs there need, evaluated on demand.
+
+    The source of a lazy :class:`~hydronet.result.Result`: ``outputs()`` evaluates every output at
+    every point through the hoisted output function mapped over chunks of points (one buffered
+    call per chunk); tear variables not returned by the integrator are found first, by Newton
+    warm-started from the previous point (one buffered rootfinder call per point).
+
+    Parameters
+    ----------
+    prob : ScaledProblem
+    t : numpy.ndarray
+        Output times [s], shape (n,).
+    xs : numpy.ndarray
+        Scaled states, shape (n, nx).
+    zs : numpy.ndarray or None
+        Scaled tear variables, shape (n, nz); None: solve them (from ``zs_guess``) when needed.
+    p, u_rows : numpy.ndarray
+        Parameter vector (SI) and the inputs at each point, shape (n, nu).
+    zs_guess : numpy.ndarray
+        Scaled tear variables consistent at the start (first Newton guess).
+    """
+
+    CHUNK = 16                 # points per mapped output call
+
+    def __init__(self, prob: ScaledProblem, t: np.ndarray, xs: np.ndarray, zs: np.ndarray | None,
+                 p: np.ndarray, u_rows: np.ndarray, zs_guess: np.ndarray) -> None:
+        self.prob, self.t, self.xs, self.zs = prob, t, xs, zs
+        self.p, self.u_rows, self.zs_guess = p, u_rows, zs_guess
+
+    def state_column(self, path: str) -> np.ndarray | None:
+        """The trajectory of ``path`` straight from the states when it is (an alias of) one."""
+        hit = self.prob.system.state_of(path)
+        if hit is None:
+            return None
+        i, sign = hit
+        return sign * (self.xs[:, i] * self.prob.xn[i])
+
+    def tears(self) -> np.ndarray:
+        """Scaled tear variables at every point, shape (n, nz)."""
+        if self.zs is None:
+            self.zs = self._solve_tears()
+        return self.zs
+
+    def _solve_tears(self) -> np.ndarray:
+        s, n = self.prob.system, len(self.t)
+        if s.nz == 0:
+            return np.zeros((n, 0))
+        rf = s.cache.get("tear_rootfinder_hoisted", lambda: self.prob.tear_rootfinder_hoisted(max_iter=100),
+                         per_thread=True)
+        fc = FastCall(rf)
+        w, out = self.prob.hoisted().w(self.p), np.empty((n, s.nz))
+        z = self.zs_guess
+        for k in range(n):
+            z = fc(z, np.concatenate([[self.t[k]], self.xs[k], w, self.u_rows[k]]))[0]
+            out[k] = z
+        return out
+
+    def outputs(self) -> np.ndarray:
+        """Every output at every point, shape (n, ny), physical units."""
+        n, h = len(self.t), self.prob.hoisted()
+        zs, ny = self.tears(), h.out.nnz_out(0)
+        m = min(self.CHUNK, n)
+        fmap = self.prob.system.cache.get(("out_map", m), lambda: h.out.map(m, [False, False, False, True, False],
+                                                                           [False]))
+        fc = FastCall(fmap)
+        fc.set(3, h.w(self.p))
+        y = np.empty((n, ny))
+        for a in range(0, n, m):
+            b = min(a + m, n)
+            idx = np.minimum(np.arange(a, a + m), n - 1)      # the last chunk repeats its last point
+            res = fc(self.t[idx], self.xs[idx].ravel(), zs[idx].ravel(), None, self.u_rows[idx].ravel())[0]
+            y[a:b] = res.reshape(m, ny)[:b - a]
+        return y

@@ -19,8 +19,14 @@ class ScipyBackend:
                  events: list | None = None) -> None:
         self.prob, self.method = prob, _METHOD[solver]
         self.rtol, self.atol, self.max_step = rtol, atol, max_step
-        rhs, jac, y = prob.explicit_scaled()
-        self._rhs, self._jac, self._y = FastCall(rhs), FastCall(jac), FastCall(y)
+        # right-hand side and Jacobian of the hoisted problem: parameter vector w = pre(p)
+        rhs, jac = prob.explicit_hoisted()
+        self._rhs, self._jac = FastCall(rhs), FastCall(jac)
+        self._hoisted = prob.hoisted()
+        self._y = None
+        if events:      # outputs y(t, xs, p, u) for the event functions
+            _, _, y = prob.system.cache.get("explicit_scaled", prob.explicit_scaled)
+            self._y = FastCall(y)
         sp = jac.sparsity_out(0)
         self._jshape = (sp.size1(), sp.size2())
         self._jrow, self._jcol = np.array(sp.row()), np.array(sp.colind())
@@ -29,13 +35,21 @@ class ScipyBackend:
         self.found: list[tuple[str, float]] = []
         self.has_z = False
         self.stopped_at: float | None = None
+        #: when set, ``on_time(t)`` is called at every right-hand-side evaluation (progress)
+        self.on_time = None
 
     def _set_pu(self, p: np.ndarray, u: np.ndarray) -> None:
-        for fc in (self._rhs, self._jac, self._y):
-            fc.set(2, p)
+        w = self._hoisted.w(p)
+        for fc in (self._rhs, self._jac):
+            fc.set(2, w)
             fc.set(3, u)
+        if self._y is not None:
+            self._y.set(2, p)
+            self._y.set(3, u)
 
     def _fun(self, t: float, xs: np.ndarray) -> np.ndarray:
+        if self.on_time is not None:
+            self.on_time(t)
         return self._rhs(t, xs)[0].copy()
 
     def _jacobian(self, t: float, xs: np.ndarray):

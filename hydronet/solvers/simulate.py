@@ -5,7 +5,6 @@ import sys
 import time as _time
 from dataclasses import dataclass
 
-import casadi as ca
 import numpy as np
 
 from ..errors import InitializationError, ParameterError, SolverError
@@ -14,7 +13,7 @@ from ..system import System
 from ..util import suggest
 from .casadi_backend import CasadiBackend, _Failure
 from .initialization import steady_state
-from .problem import ScaledProblem
+from .problem import ScaledProblem, Trajectory
 from .scipy_backend import ScipyBackend
 
 __all__ = ["simulate", "Event", "SOLVERS"]
@@ -45,25 +44,52 @@ class Event:
 
 
 class _Progress:
-    """Text progress bar on stderr, shown only once a run has lasted more than a second."""
+    """Progress bar (tqdm, else plain text on stderr) shown once a run has lasted a second.
+
+    ``update(t)`` is called by the integrator at every step; it redraws at most ten times a second.
+    """
+
+    clock = staticmethod(_time.perf_counter)     # wall clock [s]
 
     def __init__(self, enabled: bool, t0: float, t1: float) -> None:
         self.enabled, self.t0, self.t1 = enabled, t0, t1
-        self.start = _time.perf_counter()
+        self.start = self.last = self.clock()
+        self.bar = None
         self.shown = False
 
     def update(self, t: float) -> None:
-        if not self.enabled or _time.perf_counter() - self.start < 1.0:
+        now = self.clock()
+        if not self.enabled or now - self.last < 0.1 or now - self.start < 1.0:
             return
-        frac = (t - self.t0) / (self.t1 - self.t0)
-        bar = "#" * int(40 * frac)
-        sys.stderr.write(f"\r  simulating [{bar:<40}] {100 * frac:5.1f}%  t = {t:.4g} s")
-        sys.stderr.flush()
-        self.shown = True
+        self.last = now
+        frac = min(max((t - self.t0) / (self.t1 - self.t0), 0.0), 1.0)
+        if not self.shown:
+            self.shown = True
+            try:
+                from tqdm import tqdm
+                self.bar = tqdm(total=1000, desc="simulating", unit="‰", leave=True, file=sys.stderr,
+                                bar_format="{desc} {percentage:5.1f}%|{bar}| t = {postfix} [{elapsed}<{remaining}]")
+            except ImportError:           # tqdm is optional: a plain bar
+                self.bar = None
+        if self.bar is not None:
+            self.bar.n = int(1000 * frac)
+            self.bar.set_postfix_str(f"{t:.4g} s", refresh=False)
+            self.bar.refresh()
+        else:
+            bar = "#" * int(40 * frac)
+            sys.stderr.write(f"\r  simulating [{bar:<40}] {100 * frac:5.1f}%  t = {t:.4g} s")
+            sys.stderr.flush()
 
-    def close(self) -> None:
-        if self.shown:
+    def close(self, t: float | None = None) -> None:
+        if not self.shown:
+            return
+        if self.bar is not None:
+            if t is not None:
+                self.bar.n = int(1000 * min(max((t - self.t0) / (self.t1 - self.t0), 0.0), 1.0))
+            self.bar.close()
+        else:
             sys.stderr.write("\n")
+        self.shown = False
 
 
 def simulate(system: System, t_end: float, *, solver: str = "cvodes", rtol: float = 1e-6, atol: float = 1e-8,
@@ -147,10 +173,10 @@ def simulate(system: System, t_end: float, *, solver: str = "cvodes", rtol: floa
         grid = blocks.grid()   # one output per communication point keeps one cached integrator
     edges = sorted(set([t_start] + bps + blocks.times() + [t_end]))
     bar = _Progress(progress, t_start, t_end)
+    if progress:
+        backend.on_time = bar.update      # called at each step; never changes the steps taken
     first = grid[0] == t_start
-    t_rows = [np.array([t_start])] if first else []
-    xs_rows, zs_rows = ([xs0[None, :]], [zs0[None, :]]) if first else ([], [])
-    u_rows: list[np.ndarray] = []
+    rows = _Rows(len(grid), system.nx, system.nz, len(system.inputs))
     xs, zs = xs0, zs0
     wall = _time.perf_counter()
     stopped = False
@@ -159,12 +185,12 @@ def simulate(system: System, t_end: float, *, solver: str = "cvodes", rtol: floa
         if blocks:
             u = blocks.exchange(t_start, prob, xs, zs, p, u)
         if first:
-            u_rows.append(u[None, :])
+            rows.add(np.array([t_start]), xs0[None, :], zs0[None, :], u)
         for ta, tb in zip(edges[:-1], edges[1:]):
             if blocks and ta > t_start:
                 u = blocks.exchange(ta, prob, xs, zs, p, u)
             blocks.advance(ta, tb - ta)
-            for ca_, cb in _chunks(ta, tb, grid, 10 if progress else 1):
+            for ca_, cb in ((ta, tb),):      # the integrator runs each segment in one call
                 inside = grid[(grid > ca_) & (grid <= cb)]
                 pts = inside if len(inside) and inside[-1] == cb else np.append(inside, cb)
                 try:
@@ -177,12 +203,9 @@ def simulate(system: System, t_end: float, *, solver: str = "cvodes", rtol: floa
                                       f"segment {ca_:g} .. {cb:g} s); state there: " +
                                       ", ".join(f"{k} = {v:.4g}" for k, v in state.items()) +
                                       f". Solver message: {_last_line(str(exc))}", t_fail, state) from None
-                keep = np.isin(pts, inside)[:len(xo)]
-                t_rows.append(pts[:len(xo)][keep])
-                xs_rows.append(xo[keep])
-                zs_rows.append(zo[keep])
-                u_rows.append(np.repeat(u[None, :], int(keep.sum()), axis=0))
-                xs, zs = xo[-1], zo[-1] if len(zo) else zs
+                keep = min(len(inside), len(xo))       # pts is inside, or inside and the segment end
+                rows.add(pts[:keep], xo[:keep], zo[:keep], u)
+                xs, zs = xo[-1].copy(), zo[-1].copy() if len(zo) else zs
                 bar.update(cb)
                 if getattr(backend, "stopped_at", None) is not None:
                     stopped = True
@@ -191,18 +214,33 @@ def simulate(system: System, t_end: float, *, solver: str = "cvodes", rtol: floa
                 break
     finally:
         blocks.end()
-        bar.close()
-    t = np.concatenate(t_rows)
-    xs_all, zs_all, u_all = np.vstack(xs_rows), np.vstack(zs_rows), np.vstack(u_rows)
-    if system.nz and not backend.has_z:
-        zs_all = _tears_along(prob, t, xs_all, zs0, p, u_all)
-    values = _outputs(prob, t, xs_all, zs_all, p, u_all)
+        bar.close(float(rows.t[rows.k - 1]) if rows.k else None)
+    t, xs_all, zs_all, u_all = rows.arrays()
+    # tear variables the integrator did not return are solved, with the outputs, when first read
+    source = Trajectory(prob, t, xs_all, zs_all if (backend.has_z or not system.nz) else None, p, u_all, zs0)
     stats = dict(backend.stats)
     stats["wall_time"] = _time.perf_counter() - wall
     stats["segments"] = len(edges) - 1
     found = getattr(backend, "found", [])
-    return Result(t, list(system.outputs), values, dict(system.units), list(system.states), solver, stats,
-                  found, dict(zip(system.parameters, p)), system.name)
+    return Result(t, list(system.outputs), None, dict(system.units), list(system.states), solver, stats,
+                  found, dict(zip(system.parameters, p)), system.name, source=source)
+
+
+class _Rows:
+    """Preallocated output rows (time, scaled states and tears, inputs), filled segment by segment."""
+
+    def __init__(self, n: int, nx: int, nz: int, nu: int) -> None:
+        self.t, self.xs, self.zs, self.u = np.empty(n), np.empty((n, nx)), np.empty((n, nz)), np.empty((n, nu))
+        self.k = 0
+
+    def add(self, t: np.ndarray, xs: np.ndarray, zs: np.ndarray, u: np.ndarray) -> None:
+        a, b = self.k, self.k + len(t)
+        self.t[a:b], self.xs[a:b], self.zs[a:b], self.u[a:b] = t, xs, zs, u
+        self.k = b
+
+    def arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        k = self.k        # fewer than allocated after a terminal event
+        return self.t[:k], self.xs[:k], self.zs[:k], self.u[:k]
 
 
 class _Stateless:
@@ -290,8 +328,8 @@ def _locate_failure(backend, ta: float, tb: float, xs, zs, p, u, hint: float) ->
     while step > 1e-3 * (tb - ta):
         try:
             xo, zo = backend.run(t, t + step, np.array([t + step]), xs, zs, p, u)
-            t, xs = t + step, xo[-1]
-            zs = zo[-1] if len(zo[-1]) else zs
+            t, xs = t + step, xo[-1].copy()
+            zs = zo[-1].copy() if len(zo[-1]) else zs
         except _Failure:
             step /= 2
     return t + step, xs
@@ -317,32 +355,3 @@ def _grid(t0: float, t1: float, n: int, t_eval) -> np.ndarray:
     return g
 
 
-def _chunks(ta: float, tb: float, grid: np.ndarray, n: int) -> list[tuple[float, float]]:
-    """Split a segment for the progress bar; only long segments (each restart of a stiff
-    integrator costs its start-up steps)."""
-    if n <= 1:
-        return [(ta, tb)]
-    inner = grid[(grid > ta) & (grid < tb)]
-    if len(inner) < 100 * n:
-        return [(ta, tb)]
-    cuts = inner[np.linspace(0, len(inner) - 1, n + 1).astype(int)[1:-1]]
-    e = [ta, *cuts, tb]
-    return list(zip(e[:-1], e[1:]))
-
-
-def _tears_along(prob: ScaledProblem, t, xs, z0, p, u_rows) -> np.ndarray:
-    """Tear variables along a trajectory, each Newton solve warm-started from the previous point."""
-    out = np.zeros((len(t), prob.system.nz))
-    z = z0
-    for k in range(len(t)):
-        z = prob.solve_z(float(t[k]), xs[k], p, u_rows[k], z)
-        out[k] = z
-    return out
-
-
-def _outputs(prob: ScaledProblem, t, xs, zs, p, u_rows) -> np.ndarray:
-    f = prob.output_function()
-    n = len(t)
-    fm = f.map(n)
-    y = fm(ca.DM(t).T, ca.DM(xs.T), ca.DM(zs.T), ca.repmat(ca.DM(p), 1, n), ca.DM(u_rows.T))
-    return np.array(y).T.reshape(n, -1)
