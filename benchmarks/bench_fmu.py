@@ -1,7 +1,7 @@
 """FMU benchmark: export time (cold compile and cached) and run time of the exported FMU versus the
 native simulation of the same model, with the error of each against a tight reference.
 
-Models: the FMU test models (hydronet.fmu.testmodels) and a chain of N volumes joined by orifices
+Models: the FMU test circuits (hydronet.fmu.testmodels, compiled by hydronet.compile) and a chain of N volumes joined by orifices
 (N = 10, 50) to show how export and run time grow with size.
 
 Run:  python benchmarks/bench_fmu.py
@@ -97,12 +97,8 @@ def main() -> None:
         t_me = _best(me)
         r = me()
         err_me = max(abs(r[s][-1] - ref[s][-1]) / max(abs(ref[s]).max(), 1e-30) for s in system.states)
-        if isinstance(system, hn.System):
-            t_native = _best(lambda: hn.simulate(system, t_end, rtol=1e-6, inputs=inputs or None, n_points=101))
-            native = "hydronet.simulate"
-        else:
-            t_native = _best(lambda: simulate_reference(system, t_end, rtol=1e-6, n_out=101, inputs=inputs))
-            native = "reference"
+        t_native = _best(lambda: hn.simulate(system, t_end, rtol=1e-6, inputs=inputs or None, n_points=101))
+        native = "hydronet.simulate"
         t_cs3, fin3 = _cs_loop(path, inputs, t_end, 1e-3)
         t_cs5, _ = _cs_loop(path, inputs, min(t_end, 0.02), 1e-5)
         err_cs = max(abs(fin3[s] - ref[s][-1]) / max(abs(ref[s]).max(), 1e-30) for s in system.states)

@@ -11,14 +11,19 @@ fmpy = pytest.importorskip("fmpy")
 
 from hydronet.fmu import NotAnFMUError, PlatformError, VariableNameError, check_model_description  # noqa: E402
 from hydronet.fmu import compare, export  # noqa: E402
-from hydronet.fmu.testmodels import build_model  # noqa: E402
+from hydronet.fmu.testmodels import MODELS, build_model  # noqa: E402
+
+INPUTS = MODELS["series_orifices"][1]
 
 
 @pytest.fixture(scope="module")
 def fmus(tmp_path_factory, fmu_cache):
     out = tmp_path_factory.mktemp("check")
-    system = build_model("orifice_loop")
-    return system, {v: export(system, out / f"ol{v[0]}.fmu", fmi_version=v) for v in ("2.0", "3.0")}
+    system = build_model("series_orifices")
+    # the states, the loop pressure and two flows are outputs; every other path is a local
+    outputs = list(system.states) + ["o1.b.p", "o2.a.q", "o3.a.q", "o2.b.p"]
+    return system, {v: export(system, out / f"so{v[0]}.fmu", fmi_version=v, outputs=outputs)
+                    for v in ("2.0", "3.0")}
 
 
 def _xml(path) -> str:
@@ -49,15 +54,15 @@ def test_clean_descriptions_pass(fmus):
 
 def test_derivative_pointing_at_a_parameter(fmus, tmp_path):
     xml = _xml(fmus[1]["2.0"])
-    i_state, i_param = _index(xml, "vol1.p"), _index(xml, "vol1.V")
+    i_state, i_param = _index(xml, "vol1.port.p"), _index(xml, "vol1.V")
     broken = xml.replace(f'derivative="{i_state}"', f'derivative="{i_param}"', 1)
     problems = check_model_description(_write(tmp_path, broken))
-    assert any("der(vol1.p)" in p and "not a state" in p for p in problems), problems
+    assert any("der(vol1.port.p)" in p and "not a state" in p for p in problems), problems
 
 
 def test_derivative_pointing_nowhere_fmi3(fmus, tmp_path):
     xml = _xml(fmus[1]["3.0"])
-    broken = xml.replace(f'derivative="{_vr(xml, "vol2.p")}"', 'derivative="9999"', 1)
+    broken = xml.replace(f'derivative="{_vr(xml, "vol2.port.p")}"', 'derivative="9999"', 1)
     problems = check_model_description(_write(tmp_path, broken))
     assert any("does not refer to a variable" in p for p in problems), problems
 
@@ -65,12 +70,12 @@ def test_derivative_pointing_nowhere_fmi3(fmus, tmp_path):
 def test_output_depending_on_a_local(fmus, tmp_path):
     xml = _xml(fmus[1]["2.0"])
     i_out = _index(xml, "o3.a.q")
-    i_local = _index(xml, "o1.dp")       # exported with causality local
+    i_local = _index(xml, "o1.a.q")      # exported with causality local
     broken = re.sub(rf'(<Outputs>.*?<Unknown index="{i_out}" dependencies=")[^"]*"',
                     rf'\g<1>{i_local}"', xml, count=1, flags=re.S)
     assert broken != xml
     problems = check_model_description(_write(tmp_path, broken))
-    assert any('"o3.a.q" depends on "o1.dp"' in p for p in problems), problems
+    assert any('"o3.a.q" depends on "o1.a.q"' in p for p in problems), problems
 
 
 def test_initial_unknowns_incomplete_and_unsorted(fmus, tmp_path):
@@ -95,10 +100,10 @@ def test_duplicate_value_reference(fmus, tmp_path):
 
 def test_missing_output_entry(fmus, tmp_path):
     xml = _xml(fmus[1]["3.0"])
-    vr = _vr(xml, "vol2.p")
+    vr = _vr(xml, "vol2.port.p")
     broken = re.sub(rf'<Output valueReference="{vr}" [^>]*/>', "", xml, count=1)
     problems = check_model_description(_write(tmp_path, broken))
-    assert any('output "vol2.p"' in p for p in problems), problems
+    assert any('output "vol2.port.p"' in p for p in problems), problems
 
 
 def test_not_an_fmu(tmp_path):
@@ -121,29 +126,35 @@ def test_no_binary_for_platform(fmus, tmp_path):
             if not item.filename.startswith("binaries/"):
                 dst.writestr(item, src.read(item.filename))
     with pytest.raises(PlatformError, match="no binary for this platform"):
-        compare(system, stripped, t_end=0.01)
+        compare(system, stripped, t_end=0.01, inputs=INPUTS)
 
 
 def test_compare_reports_and_plots(fmus, tmp_path):
     system, paths = fmus
-    result = compare(system, paths["3.0"], t_end=0.1, rtol=1e-8, plot=tmp_path / "overlay.png")
+    result = compare(system, paths["3.0"], t_end=0.1, rtol=1e-8, plot=tmp_path / "overlay.png", inputs=INPUTS)
     assert result.plot.is_file() and result.plot.stat().st_size > 10000
-    assert {"vol1.p", "vol2.p", "o1.b.p"} <= {v.name for v in result.variables}
+    assert {"vol1.port.p", "vol2.port.p", "o1.b.p", "o1.a.q"} <= {v.name for v in result.variables}
     assert result.max_rel < 1e-4
     assert "max rel" in str(result)
-    cs = compare(system, paths["2.0"], t_end=0.1, rtol=1e-6, fmi_type="CoSimulation", step_size=1e-3)
-    assert cs["vol2.p"].max_rel < 1e-3
+    cs = compare(system, paths["2.0"], t_end=0.1, rtol=1e-6, fmi_type="CoSimulation", step_size=1e-3,
+                 inputs=INPUTS)
+    assert cs["vol2.port.p"].max_rel < 1e-3
     assert np.allclose(np.diff(cs.time), 1e-3)
 
 
 def test_compare_name_map_and_bad_names(fmus):
     system, paths = fmus
-    res = compare(system, paths["2.0"], t_end=0.05, variables=["sensor.y"], name_map={"sensor.y": "vol2.p"})
-    assert res["sensor.y"].fmu_name == "vol2.p" and res["sensor.y"].max_rel < 1e-4
-    with pytest.raises(VariableNameError, match="vol2.p"):
-        compare(system, paths["2.0"], t_end=0.05, variables=["vol2.pp"])
+    res = compare(system, paths["2.0"], t_end=0.05, variables=["vol2.port.q"], name_map={"vol2.port.q": "o2.a.q"},
+                  inputs=INPUTS)
+    assert res["vol2.port.q"].fmu_name == "o2.a.q"
+    assert res["vol2.port.q"].max_rel > 0.5        # a different variable: the map is applied
+    res = compare(system, paths["2.0"], t_end=0.05, variables=["o2.b.p"], name_map={"o2.b.p": "vol2.port.p"},
+                  inputs=INPUTS)
+    assert res["o2.b.p"].fmu_name == "vol2.port.p" and res["o2.b.p"].max_rel < 1e-4
+    with pytest.raises(VariableNameError, match="vol2.port.p"):
+        compare(system, paths["2.0"], t_end=0.05, variables=["vol2.port.pp"])
     with pytest.raises(VariableNameError, match="not a variable"):
-        compare(system, paths["2.0"], t_end=0.05, name_map={"vol2.p": "nope"})
+        compare(system, paths["2.0"], t_end=0.05, name_map={"vol2.port.p": "nope"})
     with pytest.raises(VariableNameError, match="parameter"):
         compare(system, paths["2.0"], t_end=0.05, params={"vol3.V": 1.0})
 
@@ -162,9 +173,9 @@ def test_fmu_block_interface(fmus, tmp_path):
     from hydronet.fmu import FMUBlock, UnsupportedFeatureError
     _, paths = fmus
     block = FMUBlock(paths["3.0"], parameters={"vol1.V": 2e-6})
-    assert [p.fmu_name for p in block.inputs] == ["src.q_set"]
-    assert block.inputs[0].port == "src_q_set"
-    assert "vol2.p" in {p.fmu_name for p in block.outputs}
+    assert [p.fmu_name for p in block.inputs] == ["src.u"]
+    assert block.inputs[0].port == "src_u"
+    assert "vol2.port.p" in {p.fmu_name for p in block.outputs}
     assert block.parameters["vol1.V"] == 2e-6
     with pytest.raises(VariableNameError, match="vol1.V"):
         FMUBlock(paths["2.0"], parameters={"vol1.VV": 1.0})
@@ -172,16 +183,20 @@ def test_fmu_block_interface(fmus, tmp_path):
         block.component(interface="ModelExchange")
 
 
-def test_breakpoint_parameters_are_exported_as_constants(tmp_path):
-    """The event times are baked into the C code: the parameters that move them are not settable."""
+def test_breakpoint_parameters_are_tunable(tmp_path):
+    """The event times are C functions of the parameters: the solenoid step time stays tunable and
+    moving it moves the FMU's time event."""
     import xml.etree.ElementTree as ET
-    import zipfile
 
     import hydronet as hn
-    from hydronet.fmu import export
-    path = export(hn.circuits.get("pressure_control_valve"), tmp_path / "pcv.fmu")
+    system = hn.compile(hn.circuits.get("pressure_control_valve"))
+    path = export(system, tmp_path / "pcv.fmu")
     root = ET.fromstring(zipfile.ZipFile(path).read("modelDescription.xml"))
     by_name = {v.get("name"): v for v in root.iter("ScalarVariable")}
-    assert by_name["solenoid.t0"].get("variability") == "constant"
-    assert by_name["solenoid.t0"].get("causality") == "local"
-    assert by_name["solenoid.height"].get("variability") == "tunable"   # the step size moves no event
+    for name in ("solenoid.t0", "solenoid.height"):
+        assert (by_name[name].get("causality"), by_name[name].get("variability")) == ("parameter", "tunable")
+    t0 = float(system.p_default[system.parameters.index("solenoid.t0")])
+    res = fmpy.simulate_fmu(str(path), fmi_type="ModelExchange", stop_time=0.04, output_interval=1e-3,
+                            start_values={"solenoid.t0": t0 + 0.0105}, output=list(system.states)[:1])
+    t = res["time"]
+    assert sorted(set(t[1:][np.diff(t) == 0.0])) == pytest.approx([t0 + 0.0105], abs=1e-12)

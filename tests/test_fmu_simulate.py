@@ -68,7 +68,7 @@ def test_co_simulation_matches_reference(exported, name, version):
 
 
 @pytest.mark.parametrize("step", [1e-5, 1e-4, 1e-2])
-@pytest.mark.parametrize("name", ["orifice_loop", "stiff_msd_circuit"])
+@pytest.mark.parametrize("name", ["series_orifices", "stiff_msd_circuit"])
 def test_co_simulation_stiff_steps(exported, name, step):
     """Stable and accurate on stiff models from 1e-5 to 1e-2 s communication steps."""
     system, path, inputs, t_end, ref = exported[(name, "2.0")]
@@ -87,11 +87,12 @@ def test_co_simulation_stiff_steps(exported, name, step):
 def test_variable_communication_step(exported, tmp_path):
     """Irregular steps through the FMI 2 API give the same end state as regular ones."""
     from fmpy import read_model_description
-    system, path, inputs, t_end, ref = exported[("orifice_loop", "2.0")]
+    system, path, inputs, t_end, ref = exported[("series_orifices", "2.0")]
     md = read_model_description(str(path))
     vr = {v.name: v.valueReference for v in md.modelVariables}
     fmu = _instance(path, md, "CoSimulation", tmp_path)
     fmu.setupExperiment(startTime=0.0)
+    fmu.setReal([vr[k] for k in inputs], list(inputs.values()))
     fmu.enterInitializationMode()
     fmu.exitInitializationMode()
     t = 0.0
@@ -108,21 +109,24 @@ def test_variable_communication_step(exported, tmp_path):
 
 
 def test_tunable_parameter_changes_result(exported):
-    system, path, inputs, t_end, _ = exported[("orifice_loop", "3.0")]
-    ref = simulate_reference(system, 0.05, rtol=1e-10, n_out=11, params={"o3.A": 6e-6})
+    system, path, inputs, t_end, _ = exported[("series_orifices", "3.0")]
+    ref = simulate_reference(system, 0.05, rtol=1e-10, n_out=11, params={"o3.A": 6e-6}, inputs=inputs)
+    base = simulate_reference(system, 0.05, rtol=1e-10, n_out=11, inputs=inputs)
     res = fmpy.simulate_fmu(str(path), fmi_type="ModelExchange", stop_time=0.05, relative_tolerance=1e-8,
-                            output_interval=0.005, start_values={"o3.A": 6e-6}, output=["vol2.p"])
-    assert abs(res["vol2.p"][-1] - ref["vol2.p"][-1]) < 1e-5 * ref["vol2.p"][-1]
+                            output_interval=0.005, start_values={"o3.A": 6e-6, **inputs}, output=["vol2.port.p"])
+    assert abs(ref["vol2.port.p"][-1] - base["vol2.port.p"][-1]) > 1e-2 * base["vol2.port.p"][-1]
+    assert abs(res["vol2.port.p"][-1] - ref["vol2.port.p"][-1]) < 1e-5 * ref["vol2.port.p"][-1]
 
 
 def test_fmu_state_roundtrip(exported, tmp_path):
     """canGetAndSetFMUstate: a restored (and a serialized) state repeats the same step exactly."""
     from fmpy import read_model_description
-    system, path, inputs, t_end, _ = exported[("orifice_loop", "2.0")]
+    system, path, inputs, t_end, _ = exported[("series_orifices", "2.0")]
     md = read_model_description(str(path))
     vr = [v.valueReference for v in md.modelVariables if v.name in system.states]
     fmu = _instance(path, md, "CoSimulation", tmp_path)
     fmu.setupExperiment(startTime=0.0)
+    fmu.setReal([v.valueReference for v in md.modelVariables if v.name in inputs], list(inputs.values()))
     fmu.enterInitializationMode()
     fmu.exitInitializationMode()
     fmu.doStep(0.0, 0.01)
@@ -146,7 +150,7 @@ def test_fmu_state_roundtrip(exported, tmp_path):
 @pytest.mark.parametrize("version", ["2.0", "3.0"])
 def test_directional_derivatives_match_finite_differences(exported, version, tmp_path):
     from fmpy import read_model_description
-    system, path, inputs, t_end, _ = exported[("orifice_loop", version)]
+    system, path, inputs, t_end, _ = exported[("series_orifices", version)]
     md = read_model_description(str(path))
     by_name = {v.name: v.valueReference for v in md.modelVariables}
     x_vr = [by_name[s] for s in system.states]
@@ -175,7 +179,8 @@ def test_directional_derivatives_match_finite_differences(exported, version, tmp
         fmu.fmi3SetContinuousStates(fmu.component, arr, 2)
     else:
         fmu.fmi2SetContinuousStates(fmu.component, arr, 2)
-    u0 = get(u_vr)[0]
+    u0 = inputs["src.u"]
+    setv(u_vr, [u0])
     unknowns = d_vr + y_vr
     knowns = x_vr + u_vr
     J = np.zeros((len(unknowns), len(knowns)))
@@ -233,3 +238,93 @@ def test_ecospy_co_simulation(exported, version, tmp_path):
     expected = simulate_reference(system, t, rtol=1e-10, n_out=2, inputs=inputs)
     assert abs(p1 - expected["vol1.port.p"][-1]) < 1e-3 * expected["vol1.port.p"][-1]
     assert abs(p2 - expected["vol2.port.p"][-1]) < 1e-3 * expected["vol2.port.p"][-1]
+
+
+# -- tunable breakpoints and parameter checks (step_pi_flow: a step at step.t0 into a limited PI) --
+
+def _events(t: np.ndarray) -> list[float]:
+    """fmpy records a row before and after each event: the duplicated times."""
+    return sorted(set(t[1:][np.diff(t) == 0.0]))
+
+
+@pytest.mark.parametrize("version", ["2.0", "3.0"])
+def test_step_time_is_tunable(exported, version):
+    """A changed step.t0 moves the FMU's time event and its step response, in ME and CS, as it moves
+    the native simulation's."""
+    import hydronet as hn
+    system, path, inputs, t_end, _ = exported[("step_pi_flow", version)]
+    times = np.linspace(0.0, t_end, 201)
+    for t0 in (0.0505, 0.1237):
+        native = hn.simulate(system, t_end, params={"step.t0": t0}, rtol=1e-10, atol=1e-10, t_eval=times)
+        me = fmpy.simulate_fmu(str(path), fmi_type="ModelExchange", stop_time=t_end, relative_tolerance=1e-8,
+                               output_interval=1e-3, start_values={"step.t0": t0}, output=list(system.states))
+        assert _events(me["time"]) == pytest.approx([t0], abs=1e-12)
+        keep = np.concatenate([np.diff(me["time"]) > 0, [True]])
+        cs = fmpy.simulate_fmu(str(path), fmi_type="CoSimulation", stop_time=t_end, output_interval=1e-3,
+                               relative_tolerance=1e-8, start_values={"step.t0": t0}, output=list(system.states))
+        for s in system.states:
+            ref = np.asarray(native[s], dtype=float)
+            scale = np.max(np.abs(ref))
+            # tolerances of the other ME / CS comparisons; a step 1 ms off is a 1e-2 error here
+            assert np.max(np.abs(np.interp(times, me["time"][keep], me[s][keep]) - ref)) < 1e-4 * scale, (s, t0)
+            assert np.max(np.abs(np.interp(times, cs["time"], cs[s]) - ref)) < 1e-4 * scale, (s, t0)
+    # the default step time gives a visibly different trajectory: the parameter did act
+    base = hn.simulate(system, t_end, rtol=1e-10, atol=1e-10, t_eval=times)
+    assert np.max(np.abs(np.asarray(base["ctrl.I"]) - np.asarray(native["ctrl.I"]))) > 0.1 * np.max(base["ctrl.I"])
+
+
+@pytest.mark.parametrize("fmi_type", ["ModelExchange", "CoSimulation"])
+@pytest.mark.parametrize("version", ["2.0", "3.0"])
+def test_violating_parameters_are_refused(exported, version, fmi_type, capsys):
+    """Out-of-range values are refused when set, cross-parameter constraints when initialization ends;
+    the log names the parameter / the constraint owner.parameter, as hydronet's own check does."""
+    from fmpy.fmi1 import FMICallException
+    from hydronet.errors import ParameterError
+    system, path, inputs, t_end, _ = exported[("step_pi_flow", version)]
+    fmi3 = version == "3.0"
+    cases = [({"ori.A": -1e-6}, "SetReal" if not fmi3 else "SetFloat64", "parameter ori.A: must be > 0, got -1e-06"),
+             ({"ctrl.eps_rel": 0.5}, "SetReal" if not fmi3 else "SetFloat64", "ctrl.eps_rel: must be <= 0.1, got 0.5"),
+             ({"ctrl.y_min": 1.0}, "ExitInitializationMode", "ctrl.y_max: must be > y_min = 1.0, got 0.0002")]
+    for values, call, text in cases:
+        with pytest.raises(ParameterError) as native:
+            system.param_vector(values)
+        assert native.value.args[0].split(": ", 1)[0] in text     # the same culprit as the native check
+        capsys.readouterr()
+        # fmpy's default logger prints the FMU's messages (a logger of one's own must not be passed
+        # for FMI 2: fmpy's variadic-logger proxy keeps it in a C global beyond the call)
+        with pytest.raises(FMICallException, match=call):
+            fmpy.simulate_fmu(str(path), fmi_type=fmi_type, stop_time=0.01, output_interval=1e-3,
+                              start_values=values)
+        printed = capsys.readouterr().out
+        assert f"[ERROR] {'fmi3' if fmi3 else 'fmi2'}{call}: " in printed and text in printed, (text, printed)
+
+
+@pytest.mark.parametrize("version", ["2.0", "3.0"])
+def test_refused_parameter_change_after_initialization_keeps_the_old_values(exported, version, tmp_path):
+    """In event mode (ME) a change that breaks ctrl.y_max > ctrl.y_min is refused as a whole; a valid
+    change of step.t0 moves the next time event."""
+    from fmpy import read_model_description
+    from fmpy.fmi1 import FMICallException
+    system, path, inputs, t_end, _ = exported[("step_pi_flow", version)]
+    md = read_model_description(str(path))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    fmu = _instance(path, md, "ModelExchange", tmp_path)
+    fmi3 = version == "3.0"
+    get = fmu.getFloat64 if fmi3 else fmu.getReal
+    setv = fmu.setFloat64 if fmi3 else fmu.setReal
+    if fmi3:
+        fmu.enterInitializationMode(startTime=0.0)
+    else:
+        fmu.setupExperiment(startTime=0.0)
+        fmu.enterInitializationMode()
+    fmu.exitInitializationMode()
+    info = fmu.updateDiscreteStates() if fmi3 else fmu.newDiscreteStates()
+    assert info[-2] and info[-1] == pytest.approx(0.05)          # (..., nextEventTimeDefined, nextEventTime)
+    with pytest.raises(FMICallException):
+        setv([vr["ctrl.K"], vr["ctrl.y_min"]], [2e-4, 1.0])
+    assert get([vr["ctrl.K"], vr["ctrl.y_min"]]) == [1e-4, 0.0]
+    setv([vr["step.t0"]], [0.07])
+    info = fmu.updateDiscreteStates() if fmi3 else fmu.newDiscreteStates()
+    assert info[-2] and info[-1] == pytest.approx(0.07)
+    fmu.terminate()
+    fmu.freeInstance()

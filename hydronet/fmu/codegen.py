@@ -8,10 +8,19 @@ Generated functions (all SX, dense outputs, inputs ``t, x, z, p, u``):
 ``<id>_algjac``  g, dg/dz               (only when nz > 0)
 ``<id>_jac``     d xdot/d[x, t], d xdot/dz, dg/d[x, t], dg/dz   (the CS integrator's Jacobian)
 ``<id>_dir``     forward mode: (t, x, z, p, u, dx, dz, du) -> (dg, dxdot, dy)
+``<id>_breaks``  p -> event times [s] (``system.f_breaks``; non-finite rows mean no event)
+``<id>_check``   p -> ok flags, 1 where a component constraint holds (``system.f_check``)
+``<id>_show``    p -> the values the constraint messages quote (``system.f_show``)
+
+The last three are generated only when they have rows. ``hn_data.c`` also holds the parameter
+ranges (declaration bounds, ``positive``) and ``hn_constraint_text``, which writes the refusal
+message of a constraint (``owner.parameter: why``, the values in use filled in).
 """
 from __future__ import annotations
 
 import hashlib
+import re
+import string
 import tempfile
 import uuid
 from dataclasses import dataclass
@@ -22,7 +31,7 @@ import casadi as ca
 import numpy as np
 
 from .errors import UnsupportedFeatureError
-from .model import ExportModel
+from .model import ExportModel, _as_sx, parameter_range
 from .structure import model_symbols
 
 __all__ = ["CSources", "generate_sources", "TEMPLATE_FILES"]
@@ -102,7 +111,61 @@ def _functions(model: ExportModel) -> list[ca.Function]:
 
     fns.append(ca.Function(f"{ident}_dir", args + [dx, dz, du], [fwd(g), fwd(xdot), fwd(y)],
                            names + ["dx", "dz", "du"], ["dg", "dxdot", "dy"]))
+    for attr, suffix, out in (("f_breaks", "breaks", "times"), ("f_check", "check", "ok"), ("f_show", "show", "shown")):
+        f = _as_sx(model.system, attr)
+        if f.numel_out(0):
+            fns.append(ca.Function(f"{ident}_{suffix}", [p], [_dense(ca.vec(f(p)))], ["p"], [out]))
     return fns
+
+
+#: a Python format spec that printf understands for a double, e.g. ``.3g``, ``10.4e``
+_PRINTF_SPEC = re.compile(r"^[-+ 0#]?\d*(\.\d+)?[eEfFgG]$")
+
+
+def _message_code(model: ExportModel, k: int) -> str:
+    """C statements writing the message of constraint ``k`` into ``buf`` (see ``ConstraintSpec.text``)."""
+    spec = model.system.constraints[k]
+    p_index = {path: i for i, path in enumerate(model.system.parameters)}
+    text = f"{spec.owner}.{spec.parameter}: ".replace("%", "%%")
+    values: list[tuple[str, str]] = []
+    try:
+        parts = list(string.Formatter().parse(spec.message))
+    except ValueError:
+        parts = [(spec.message, None, None, None)]
+    body = ""
+    for literal, name, fmt_spec, conversion in parts:
+        body += literal.replace("%", "%%")
+        if name is None:
+            continue
+        if name in spec.names and spec.names[name] in p_index:
+            source = f"p[{p_index[spec.names[name]]}]"
+        elif name in spec.show:
+            source = f"shown[{int(spec.show[name])}]"
+        else:   # a field the message has no value for: say it as written, as ConstraintSpec.text does
+            body, values = spec.message.replace("%", "%%"), []
+            break
+        c_fmt = "%" + fmt_spec if (not conversion and fmt_spec and _PRINTF_SPEC.match(fmt_spec)) else ""
+        values.append((source, c_fmt))
+        body += "%s"
+    lines = [f"        char v[{max(len(values), 1)}][40];"]
+    for j, (source, c_fmt) in enumerate(values):
+        lines.append(f"        hn_format_value(v[{j}], sizeof(v[{j}]), {source}, {_c_string(c_fmt)});")
+    args = "".join(f", v[{j}]" for j in range(len(values)))
+    lines.append("        (void)v;")
+    lines.append(f"        return snprintf(buf, n, {_c_string(text + body)}{args});")
+    return "\n".join(lines)
+
+
+def _constraint_text_c(model: ExportModel) -> str:
+    cases = []
+    for k in range(model.nchecks):
+        cases.append(f"    case {k}: {{\n{_message_code(model, k)}\n    }}")
+    body = "\n".join(cases)
+    return ("/* the refusal message of constraint k, with the values in use (p, and shown = f_show(p)) */\n"
+            "int hn_constraint_text(int k, const double* p, const double* shown, char* buf, size_t n) {\n"
+            "    switch (k) {\n" + (body + "\n" if body else "") +
+            "    default: (void)p; (void)shown; return snprintf(buf, n, \"constraint %d is violated\", k);\n"
+            "    }\n}\n")
 
 
 def _data_files(model: ExportModel, fns: list[ca.Function], guid: str, fmi_version: str,
@@ -112,12 +175,13 @@ def _data_files(model: ExportModel, fns: list[ca.Function], guid: str, fmi_versi
     sz = {k: max(getattr(f, f"sz_{k}")() for f in fns) for k in ("arg", "res", "iw", "w")}
     sz["arg"] = max(sz["arg"], 8)
     sz["res"] = max(sz["res"], 4)
+    nshow = int(system.f_show.numel_out(0))
     tag = int(guid.strip("{}").replace("-", "")[:8], 16)
     loop_names = ", ".join(system.algebraics[:4]) + (", ..." if model.nz > 4 else "")
     names = [v.name for v in model.variables if v.role != "time"]
     lines = [
         "/* generated by hydronet.fmu: sizes and value-reference layout of the model */",
-        "#ifndef HN_DATA_H", "#define HN_DATA_H",
+        "#ifndef HN_DATA_H", "#define HN_DATA_H", "#include <stddef.h>",
         f"#define HN_MODEL_IDENTIFIER {_c_string(ident)}",
         f"#define HN_GUID {_c_string(guid)}",
         f"#define HN_STATE_TAG 0x{tag:08x}u",
@@ -127,10 +191,12 @@ def _data_files(model: ExportModel, fns: list[ca.Function], guid: str, fmi_versi
         f"#define HN_DEFAULT_RTOL {rtol!r}",
         f"#define HN_LOOP_NAMES {_c_string(loop_names or 'none')}",
         f"#define HN_NX {model.nx}", f"#define HN_NZ {model.nz}", f"#define HN_NP {model.np_}",
-        f"#define HN_NU {model.nu}", f"#define HN_NY {model.ny}", f"#define HN_NBP {len(model.breakpoints)}",
+        f"#define HN_NU {model.nu}", f"#define HN_NY {model.ny}",
+        f"#define HN_NBREAKS {model.nbreaks}", f"#define HN_NCHECK {model.nchecks}", f"#define HN_NSHOW {nshow}",
         "#define HN_NX_A ((HN_NX) > 0 ? (HN_NX) : 1)", "#define HN_NZ_A ((HN_NZ) > 0 ? (HN_NZ) : 1)",
         "#define HN_NP_A ((HN_NP) > 0 ? (HN_NP) : 1)", "#define HN_NU_A ((HN_NU) > 0 ? (HN_NU) : 1)",
-        "#define HN_NY_A ((HN_NY) > 0 ? (HN_NY) : 1)", "#define HN_NBP_A ((HN_NBP) > 0 ? (HN_NBP) : 1)",
+        "#define HN_NY_A ((HN_NY) > 0 ? (HN_NY) : 1)", "#define HN_NBREAKS_A ((HN_NBREAKS) > 0 ? (HN_NBREAKS) : 1)",
+        "#define HN_NCHECK_A ((HN_NCHECK) > 0 ? (HN_NCHECK) : 1)", "#define HN_NSHOW_A ((HN_NSHOW) > 0 ? (HN_NSHOW) : 1)",
         f"#define HN_VR_X0 {model.block_start('x')}u", f"#define HN_VR_DER0 {model.block_start('der')}u",
         f"#define HN_VR_P0 {model.block_start('p')}u", f"#define HN_VR_U0 {model.block_start('u')}u",
         f"#define HN_VR_Y0 {model.block_start('y')}u", f"#define HN_VR_END {model.block_start('end')}u",
@@ -141,10 +207,14 @@ def _data_files(model: ExportModel, fns: list[ca.Function], guid: str, fmi_versi
         f"#define HN_FUN_ODE {ident}_ode", f"#define HN_FUN_OUT {ident}_out",
         f"#define HN_FUN_ALG {ident}_alg", f"#define HN_FUN_ALGJAC {ident}_algjac",
         f"#define HN_FUN_JAC {ident}_jac", f"#define HN_FUN_DIR {ident}_dir",
+        f"#define HN_FUN_BREAKS {ident}_breaks", f"#define HN_FUN_CHECK {ident}_check",
+        f"#define HN_FUN_SHOW {ident}_show",
         "extern const double hn_x_start[HN_NX_A];", "extern const double hn_x_nominal[HN_NX_A];",
         "extern const double hn_z_guess[HN_NZ_A];", "extern const double hn_z_nominal[HN_NZ_A];",
         "extern const double hn_p_default[HN_NP_A];", "extern const double hn_u_default[HN_NU_A];",
-        "extern const double hn_breakpoints[HN_NBP_A];", "extern const char* const hn_names[HN_NAMES_A];",
+        "extern const double hn_p_min[HN_NP_A];", "extern const double hn_p_max[HN_NP_A];",
+        "extern const int hn_p_positive[HN_NP_A];", "extern const char* const hn_names[HN_NAMES_A];",
+        "int hn_constraint_text(int k, const double* p, const double* shown, char* buf, size_t n);",
         "#endif", "",
     ]
     header = "\n".join(lines)
@@ -155,16 +225,22 @@ def _data_files(model: ExportModel, fns: list[ca.Function], guid: str, fmi_versi
     xn = np.where(np.abs(xn) > 0, np.abs(xn), 1.0)
     zn = np.where(np.abs(zn) > 0, np.abs(zn), 1.0)
     p0 = np.asarray(system.p_default, dtype=float).reshape(-1)
-    u0 = np.asarray(getattr(system, "u_default", np.zeros(model.nu)), dtype=float).reshape(-1)
+    u0 = np.asarray(system.u_default, dtype=float).reshape(-1)
+    ranges = [parameter_range(system, path) for path in system.parameters]
+    p_min = [-np.inf if lo is None else lo for lo, _ in ranges]
+    p_max = [np.inf if hi is None else hi for _, hi in ranges]
+    positive = [1 if system.declarations[path].positive else 0 for path in system.parameters] or [0]
     names_c = ",\n    ".join(_c_string(n) for n in names) if names else '""'
     body = [
         "/* generated by hydronet.fmu: start values, nominals and names */",
-        "#include <math.h>", '#include "hn_data.h"', "",
+        "#include <math.h>", "#include <stdio.h>", '#include "hn_core.h"', "",
         _c_array("hn_x_start", x0, "HN_NX_A"), _c_array("hn_x_nominal", xn, "HN_NX_A"),
         _c_array("hn_z_guess", zg, "HN_NZ_A"), _c_array("hn_z_nominal", zn, "HN_NZ_A"),
         _c_array("hn_p_default", p0, "HN_NP_A"), _c_array("hn_u_default", u0, "HN_NU_A"),
-        _c_array("hn_breakpoints", model.breakpoints, "HN_NBP_A"),
+        _c_array("hn_p_min", p_min, "HN_NP_A"), _c_array("hn_p_max", p_max, "HN_NP_A"),
+        f"const int hn_p_positive[HN_NP_A] = {{{', '.join(str(v) for v in positive)}}};\n",
         f"const char* const hn_names[HN_NAMES_A] = {{\n    {names_c}\n}};\n",
+        _constraint_text_c(model),
     ]
     return header, "\n".join(body)
 
@@ -210,7 +286,13 @@ def generate_sources(model: ExportModel, *, fmi_version: str, kinds: tuple[str, 
     digest.update(casadi_c.encode())
     for v in model.variables:
         digest.update(f"{v.name}|{v.vr}|{v.causality}|{v.start!r}|{v.unit}\n".encode())
-    digest.update(f"{fmi_version}|{sorted(kinds)}|{rtol!r}|{model.breakpoints!r}".encode())
+    digest.update(f"{fmi_version}|{sorted(kinds)}|{rtol!r}".encode())
+    for path in model.system.parameters:
+        decl = model.system.declarations[path]
+        digest.update(f"{path}|{decl.bounds!r}|{decl.positive!r}\n".encode())
+    for spec in model.system.constraints:
+        digest.update(f"{spec.owner}|{spec.parameter}|{spec.message}|{sorted(spec.names.items())}|"
+                      f"{sorted(spec.show.items())}\n".encode())
     guid = "{" + str(uuid.UUID(digest.hexdigest()[:32])) + "}"
     header, data = _data_files(model, fns, guid, fmi_version, kinds, rtol)
     files = {"hn_casadi.c": casadi_c, "hn_casadi.h": casadi_h, "hn_data.h": header, "hn_data.c": data}

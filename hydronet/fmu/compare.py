@@ -110,20 +110,14 @@ def _native_simulation(system: Any, t_end: float, rtol: float, times: np.ndarray
         raise ValueError(f"native must be 'auto', 'hydronet', 'reference' or a callable, got {native!r}")
     if native in ("auto", "hydronet"):
         import hydronet
-        simulate = getattr(hydronet, "simulate", None)
-        system_cls = getattr(hydronet, "System", None)
-        is_engine_system = system_cls is not None and isinstance(system, system_cls)
-        if native == "hydronet" and (simulate is None or not is_engine_system):
-            raise FMUError("native='hydronet' needs hydronet.simulate and a hydronet.System")
-        if simulate is not None and is_engine_system:
-            res = simulate(system, t_end, rtol=rtol, atol=rtol, params=dict(params) if params else None,
-                           inputs=dict(inputs) if inputs else None, t_eval=times)
-            t = np.asarray(res.t, dtype=float)
-            out = {"time": times}
-            for path in list(system.states) + list(system.outputs):
-                if path in res:
-                    out[path] = np.interp(times, t, np.asarray(res[path], dtype=float))
-            return out
+        res = hydronet.simulate(system, t_end, rtol=rtol, atol=rtol, params=dict(params) if params else None,
+                                inputs=dict(inputs) if inputs else None, t_eval=times)
+        t = np.asarray(res.t, dtype=float)
+        out = {"time": times}
+        for path in list(system.states) + list(system.outputs):
+            if path in res:
+                out[path] = np.interp(times, t, np.asarray(res[path], dtype=float))
+        return out
     return simulate_reference(system, t_end, rtol=rtol, times=times, params=params, inputs=inputs)
 
 
@@ -184,7 +178,7 @@ def compare(circuit_or_system: Any, fmu_path: str | PathLike, *, t_end: float, r
     step_size : float, optional
         Communication step for Co-Simulation (default ``t_end / (n_points - 1)``).
     native : {"auto", "hydronet", "reference"} or callable
-        Native simulator: ``hydronet.simulate`` when available ("auto"), the CasADi SUNDIALS
+        Native simulator: ``hydronet.simulate`` ("auto" and "hydronet" alike), the CasADi SUNDIALS
         reference (:func:`hydronet.fmu.reference.simulate_reference`), or a callable with that signature.
     max_panels : int
         Number of variables in the plot.
@@ -264,7 +258,7 @@ def compare(circuit_or_system: Any, fmu_path: str | PathLike, *, t_end: float, r
                             output=[t for _, t in pairs], start_values=start_values)
     t_fmu = np.asarray(res["time"], dtype=float)
     keep = np.concatenate([np.diff(t_fmu) > 0, [True]])   # drop the first of duplicated (event) times
-    units = dict(getattr(system, "units", {}) or {})
+    units = dict(system.units)
     rows: list[VariableError] = []
     native_traj: dict[str, np.ndarray] = {}
     fmu_traj: dict[str, np.ndarray] = {}

@@ -170,6 +170,10 @@ def model_description_xml(model: ExportModel, deps: Dependencies, *, fmi_version
             typed["start"] = _fmt(v.start)
         if v.unit and v.unit != "1":
             typed["unit"] = v.unit
+        if v.min is not None:
+            typed["min"] = _fmt(v.min)
+        if v.max is not None:
+            typed["max"] = _fmt(v.max)
         if v.role == "state" and nominal.size > v.index and nominal[v.index] > 0:
             typed["nominal"] = _fmt(abs(nominal[v.index]))
         if v.role == "derivative":

@@ -11,7 +11,6 @@ from typing import Any, Sequence
 from .build import compile_shared_library, platform_folder
 from .codegen import generate_sources
 from .description import build_description_xml, model_description_xml
-from .errors import UnsupportedFeatureError
 from .model import build_export_model, resolve_system
 from .structure import dependencies
 
@@ -47,14 +46,16 @@ def export(system_or_circuit: Any, path: str | PathLike, *, fmi_version: str = "
 
     The FMU contains CasADi-generated C for the state derivatives, the outputs, the Jacobians and
     forward-mode directional derivatives; a damped Newton iteration in C for the torn algebraic loops;
-    a hand-written FMI wrapper; for Co-Simulation an embedded L-stable Rosenbrock integrator (Rodas3)
+    a hand-written FMI wrapper; the time events (``system.f_breaks``) and the parameter checks
+    (declaration bounds and ``system.f_check``) as C functions of the parameters, so every parameter
+    stays tunable and a value that violates a constraint is refused with the constraint named; for
+    Co-Simulation an embedded L-stable Rosenbrock integrator (Rodas3)
     with error control; the Linux binary and ``sources/`` for rebuilding elsewhere.
 
     Parameters
     ----------
     system_or_circuit : System or Circuit
-        A compiled ``hydronet.System`` (anything with the attributes of docs/system-interface.md), or a
-        circuit, compiled with ``hydronet.compile``.
+        A compiled ``hydronet.System``, or a circuit, compiled with ``hydronet.compile``.
     path : str or path-like
         The ``.fmu`` file to write (parent folders are created).
     fmi_version : {"2.0", "3.0"}
@@ -85,7 +86,7 @@ def export(system_or_circuit: Any, path: str | PathLike, *, fmi_version: str = "
     VariableNameError
         An output path that the model does not have.
     UnsupportedFeatureError
-        A model feature the exporter cannot carry (names the component).
+        A model feature the exporter cannot carry, e.g. a co-simulated block (names the component).
     BuildError
         The C compiler failed.
     """
@@ -99,10 +100,6 @@ def export(system_or_circuit: Any, path: str | PathLike, *, fmi_version: str = "
     if not rtol > 0:
         raise ValueError(f"rtol must be > 0, got {rtol!r}")
     system = resolve_system(system_or_circuit)
-    for block in getattr(system, "sampled_blocks", []):
-        raise UnsupportedFeatureError(f"{block}: a co-simulated block (SampledBlock) cannot be exported; its outputs "
-                                      "are computed outside the equations. Export the circuit without it, or "
-                                      "replace it by native hydronet components")
     model = build_export_model(system, outputs=outputs, model_name=model_name)
     deps = dependencies(model)
     sources = generate_sources(model, fmi_version=fmi_version, kinds=kinds, rtol=rtol)

@@ -9,16 +9,18 @@ from __future__ import annotations
 
 import difflib
 import re
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any, Iterable, Sequence
 
 import casadi as ca
 import numpy as np
 
 from ..errors import HydronetError
+from ..system import System
 from .errors import UnsupportedFeatureError, VariableNameError
 
-__all__ = ["ScalarVariable", "ExportModel", "build_export_model", "resolve_system", "model_identifier"]
+__all__ = ["ScalarVariable", "ExportModel", "build_export_model", "resolve_system", "model_identifier",
+           "parameter_range"]
 
 _STRUCTURED_NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*(\[[0-9]+(,[0-9]+)*\])?"
                               r"(\.[A-Za-z_][A-Za-z0-9_]*(\[[0-9]+(,[0-9]+)*\])?)*$")
@@ -46,6 +48,8 @@ class ScalarVariable:
         Unit text (``""`` for none) and one-line description.
     derivative_of : int or None
         For derivatives: the value reference of the state.
+    min, max : float or None
+        Closed range of a parameter (its declaration ``bounds``), written to the model description.
     """
 
     name: str
@@ -59,6 +63,8 @@ class ScalarVariable:
     unit: str = ""
     description: str = ""
     derivative_of: int | None = None
+    min: float | None = None
+    max: float | None = None
 
 
 @dataclass
@@ -67,7 +73,7 @@ class ExportModel:
 
     Attributes
     ----------
-    system : object
+    system : hydronet.System
         The compiled system.
     model_name, identifier : str
         Human name and C identifier (file names, symbol prefix).
@@ -79,18 +85,20 @@ class ExportModel:
         Row of each ``y_paths`` entry in ``system.f_out``.
     outputs : list of str
         Paths with causality output (states included).
-    breakpoints : list of float
-        Time events for the default parameters.
+    naming : str
+        ``"structured"`` or ``"flat"`` (FMI variable naming convention).
+
+    The time events are not stored: the FMU evaluates ``system.f_breaks`` at its current parameter
+    values, so every parameter, breakpoint times included, stays tunable.
     """
 
-    system: Any
+    system: System
     model_name: str
     identifier: str
     variables: list[ScalarVariable]
     y_paths: list[str]
     y_rows: list[int]
     outputs: list[str]
-    breakpoints: list[float] = field(default_factory=list)
     naming: str = "structured"
 
     @property
@@ -112,6 +120,16 @@ class ExportModel:
     @property
     def ny(self) -> int:
         return len(self.y_paths)
+
+    @property
+    def nbreaks(self) -> int:
+        """Number of rows of ``system.f_breaks`` (some may be non-finite: no event)."""
+        return int(self.system.f_breaks.numel_out(0))
+
+    @property
+    def nchecks(self) -> int:
+        """Number of lowered component constraints (rows of ``system.f_check``)."""
+        return len(self.system.constraints)
 
     def by_name(self) -> dict[str, ScalarVariable]:
         """Variables by name."""
@@ -139,24 +157,23 @@ def model_identifier(name: str) -> str:
     return ident
 
 
-def resolve_system(system_or_circuit: Any) -> Any:
+def resolve_system(system_or_circuit: Any) -> System:
     """Return a compiled system: the argument itself, or ``hydronet.compile(circuit)``.
 
     Raises
     ------
     HydronetError
-        When a circuit is given and ``hydronet.compile`` is not available.
+        When the argument is neither a ``hydronet.System`` nor a ``hydronet.Circuit``.
     """
-    if hasattr(system_or_circuit, "f_ode") and hasattr(system_or_circuit, "states"):
+    if isinstance(system_or_circuit, System):
         return system_or_circuit
     import hydronet
-    compile_ = getattr(hydronet, "compile", None)
-    if compile_ is None:
-        raise HydronetError("hydronet.compile is not available: pass a compiled System instead of a circuit")
-    return compile_(system_or_circuit)
+    if not isinstance(system_or_circuit, hydronet.Circuit):
+        raise HydronetError(f"expected a hydronet.System or a hydronet.Circuit, got {type(system_or_circuit).__name__}")
+    return hydronet.compile(system_or_circuit)
 
 
-def _as_sx(system: Any, attr: str) -> ca.Function:
+def _as_sx(system: System, attr: str) -> ca.Function:
     """The function ``attr`` of the system as an SX function (expanded when it is MX)."""
     f = getattr(system, attr)
     if not isinstance(f, ca.Function):
@@ -171,39 +188,21 @@ def _as_sx(system: Any, attr: str) -> ca.Function:
             f"(it contains an external function, an interpolant or a callback): {exc}") from exc
 
 
-def _check_supported(system: Any) -> None:
+def _check_supported(system: System) -> None:
     """Refuse model features that a standalone C FMU cannot carry, naming the component."""
-    for attr, why in (("event_indicators", "state events (switching) need event indicators, which the "
-                       "hydronet FMU does not generate; use the smooth (default) model"),
-                      ("discrete_states", "discrete states / clocked partitions are not exported")):
-        items = getattr(system, attr, None)
-        if items:
-            names = list(items)[:5]
-            owners = sorted({str(n).rsplit(".", 1)[0] for n in names})
-            raise UnsupportedFeatureError(f"component(s) {', '.join(owners)}: {why} ({attr}: {names})")
-    for attr in ("f_ode", "g_alg", "f_out"):
+    for block in system.sampled_blocks:
+        raise UnsupportedFeatureError(f"{block}: a co-simulated block (SampledBlock) cannot be exported; its outputs "
+                                      "are computed outside the equations. Export the circuit without it, or "
+                                      "replace it by native hydronet components")
+    for attr in ("f_ode", "g_alg", "f_out", "f_check", "f_show", "f_breaks"):
         f = getattr(system, attr)
-        if isinstance(f, ca.Function) and f.has_free():
+        if f.has_free():
             raise UnsupportedFeatureError(f"system.{attr} has free symbols {f.get_free()}: a component uses a "
                                           "symbol that is neither a state, algebraic, parameter nor input")
 
 
-def real_output_paths(system: Any) -> list[str]:
-    """Paths of the RealOutput ports of a system.
-
-    ``system.real_outputs`` when the system lists them; otherwise the variables the flattener marked
-    with kind ``"output"`` (``system._info["variables"]``, an engine internal).
-    """
-    listed = getattr(system, "real_outputs", None)
-    if listed is not None:
-        return list(listed)
-    info = getattr(system, "_info", None)
-    variables = info.get("variables", {}) if isinstance(info, dict) else {}
-    return [path for path, v in variables.items() if getattr(v, "kind", None) == "output"]
-
-
-def _default_outputs(system: Any) -> list[str]:
-    real_outputs = set(real_output_paths(system))
+def _default_outputs(system: System) -> list[str]:
+    real_outputs = set(system.real_outputs)
     chosen = list(system.states)
     for path in system.outputs:
         if path in chosen:
@@ -213,17 +212,17 @@ def _default_outputs(system: Any) -> list[str]:
     return chosen
 
 
-def build_export_model(system: Any, *, outputs: Sequence[str] | None = None, model_name: str | None = None,
+def build_export_model(system: System, *, outputs: Sequence[str] | None = None, model_name: str | None = None,
                        export_locals: bool = True) -> ExportModel:
     """Build the variable table of the FMU of ``system``.
 
     Parameters
     ----------
     system : System
-        A compiled system (``hydronet.compile(circuit)`` or a stand-in with the same attributes).
+        A compiled system (``hydronet.compile(circuit)``).
     outputs : sequence of str, optional
         Paths exported with causality output. Default: every state, every path ending in ``.p`` or
-        ``.q`` and every RealOutput (``system.real_outputs`` when the system lists them).
+        ``.q`` and every RealOutput (``system.real_outputs``).
     model_name : str, optional
         Model name; default ``system.name``.
     export_locals : bool
@@ -263,12 +262,12 @@ def build_export_model(system: Any, *, outputs: Sequence[str] | None = None, mod
             if path not in chosen:
                 chosen.append(path)
     chosen_set = set(chosen)
-    units = dict(getattr(system, "units", {}) or {})
-    descr = dict(getattr(system, "descriptions", {}) or {})
+    units = dict(system.units)
+    descr = dict(system.descriptions)
 
     x0 = np.asarray(system.x_start(), dtype=float).reshape(-1)
     p0 = np.asarray(system.p_default, dtype=float).reshape(-1)
-    u0 = np.asarray(getattr(system, "u_default", np.zeros(len(inputs))), dtype=float).reshape(-1)
+    u0 = np.asarray(system.u_default, dtype=float).reshape(-1)
     if x0.size != len(states) or p0.size != len(params) or u0.size != len(inputs):
         raise HydronetError("system start/default vectors do not match its path lists")
 
@@ -289,13 +288,12 @@ def build_export_model(system: Any, *, outputs: Sequence[str] | None = None, mod
                                         None, _der_unit(units.get(path, "")), f"time derivative of {path}",
                                         derivative_of=i))
         vr += 1
-    frozen = breakpoint_parameters(system, p0)
     for i, path in enumerate(params):
-        # parameters that move an input breakpoint are constants: the event times are baked into
-        # the C code, so changing them in the importer would silently desynchronize the events
-        causality, variability = ("local", "constant") if i in frozen else ("parameter", "tunable")
-        variables.append(ScalarVariable(path, vr, "parameter", i, causality, variability, "exact", float(p0[i]),
-                                        units.get(path, ""), descr.get(path, "")))
+        # every parameter is tunable: the FMU recomputes its time events (system.f_breaks) and checks
+        # the bounds and the component constraints (system.f_check) whenever parameters change
+        lo, hi = parameter_range(system, path)
+        variables.append(ScalarVariable(path, vr, "parameter", i, "parameter", "tunable", "exact", float(p0[i]),
+                                        units.get(path, ""), descr.get(path, ""), min=lo, max=hi))
         vr += 1
     for i, path in enumerate(inputs):
         variables.append(ScalarVariable(path, vr, "input", i, "input", "continuous", None, float(u0[i]),
@@ -310,37 +308,18 @@ def build_export_model(system: Any, *, outputs: Sequence[str] | None = None, mod
                                     "simulation time"))
     naming = "structured" if all(_STRUCTURED_NAME.match(v.name) for v in variables
                                  if v.role != "derivative") else "flat"
-    name = model_name or str(getattr(system, "name", "model"))
-    try:
-        bps = [float(b) for b in system.breakpoints(p0)] if hasattr(system, "breakpoints") else []
-    except Exception:  # noqa: BLE001 - a stand-in without breakpoints support
-        bps = []
+    name = model_name or system.name
     return ExportModel(system=system, model_name=name, identifier=model_identifier(name), variables=variables,
                        y_paths=y_paths, y_rows=y_rows, outputs=[p for p in states + y_paths if p in chosen_set],
-                       breakpoints=sorted(b for b in bps if np.isfinite(b)), naming=naming)
+                       naming=naming)
 
 
-def breakpoint_parameters(system: Any, p0: np.ndarray) -> set[int]:
-    """Indices of the parameters whose value moves a breakpoint (found by perturbing each one)."""
-    if not hasattr(system, "breakpoints"):
-        return set()
-    try:
-        base = [float(b) for b in system.breakpoints(p0)]
-    except Exception:  # noqa: BLE001 - a stand-in without breakpoints support
-        return set()
-    if not base:
-        return set()
-    out = set()
-    for i in range(len(p0)):
-        p = np.array(p0, dtype=float)
-        p[i] = p[i] * (1 + 1e-3) + 1e-6
-        try:
-            moved = [float(b) for b in system.breakpoints(p)] != base
-        except Exception:  # noqa: BLE001 - a value a component's breakpoints() cannot take
-            moved = True
-        if moved:
-            out.add(i)
-    return out
+def parameter_range(system: System, path: str) -> tuple[float | None, float | None]:
+    """Closed range ``(low, high)`` of a parameter from its declaration (None: unbounded side)."""
+    lo, hi = system.declarations[path].bounds
+    lo = float(lo) if lo is not None and np.isfinite(lo) else None
+    hi = float(hi) if hi is not None and np.isfinite(hi) else None
+    return lo, hi
 
 
 def _der_unit(unit: str) -> str:

@@ -1,23 +1,25 @@
 """A reference simulation of a compiled system with CasADi SUNDIALS (cvodes / idas).
 
 Used by :func:`hydronet.fmu.compare` when ``hydronet.simulate`` is not available, and by the tests.
-The integration runs in scaled variables ``x / x_nominal`` (CasADi has a single absolute tolerance).
+The integration runs in scaled variables ``x / x_nominal`` (CasADi has a single absolute tolerance)
+and restarts at the system's breakpoints for the parameters in use (``system.breakpoints(p)``).
 Inputs are held at constant values.
 """
 from __future__ import annotations
 
-from typing import Any, Mapping
+from typing import Mapping
 
 import casadi as ca
 import numpy as np
 
 from .errors import VariableNameError
+from ..system import System
 from .model import _suggest
 
 __all__ = ["simulate_reference"]
 
 
-def simulate_reference(system: Any, t_end: float, *, rtol: float = 1e-8, n_out: int = 201,
+def simulate_reference(system: System, t_end: float, *, rtol: float = 1e-8, n_out: int = 201,
                        times: np.ndarray | None = None, params: Mapping[str, float] | None = None,
                        inputs: Mapping[str, float] | None = None, start: Mapping[str, float] | None = None
                        ) -> dict[str, np.ndarray]:
@@ -46,7 +48,7 @@ def simulate_reference(system: Any, t_end: float, *, rtol: float = 1e-8, n_out: 
     t_out = np.linspace(0.0, float(t_end), int(n_out)) if times is None else np.asarray(times, dtype=float)
     nx, nz = len(system.states), len(system.algebraics)
     p_val = (system.param_vector(dict(params)) if params else np.asarray(system.p_default, dtype=float))
-    u_val = np.array(getattr(system, "u_default", np.zeros(len(system.inputs))), dtype=float).reshape(-1)
+    u_val = np.array(system.u_default, dtype=float).reshape(-1)
     for path, value in (inputs or {}).items():
         if path not in system.inputs:
             raise VariableNameError(f"'{path}' is not an input of {system.name}{_suggest(path, system.inputs)}")
@@ -74,11 +76,25 @@ def simulate_reference(system: Any, t_end: float, *, rtol: float = 1e-8, n_out: 
     else:
         solver = "cvodes"
     grid = t_out[1:] if t_out[0] == 0.0 else t_out
-    integ = ca.integrator("hn_reference", solver, dae, 0.0, grid, opts)
+    t_last = float(grid[-1]) if grid.size else 0.0
+    edges = [0.0] + [b for b in system.breakpoints(p_val) if 0.0 < b < t_last] + [t_last]
+    xs_k = x0 / xn
     z0 = (np.asarray(system.z_guess(), dtype=float).reshape(-1) / zn) if nz else np.zeros(0)
-    sol = integ(x0=x0 / xn, z0=z0, p=np.concatenate([p_val, u_val]))
-    X = np.asarray(sol["xf"]) * xn[:, None]
-    Z = np.asarray(sol["zf"]) * zn[:, None] if nz else np.zeros((0, grid.size))
+    zs_k = z0
+    pu_val = np.concatenate([p_val, u_val])
+    X_parts, Z_parts = [], []
+    for a, b in zip(edges[:-1], edges[1:]):
+        inside = grid[(grid > a) & (grid <= b)] if a > 0.0 else grid[(grid >= a) & (grid <= b)]
+        seg = np.unique(np.append(inside, b))
+        integ = ca.integrator("hn_reference", solver, dae, a, seg, opts)
+        sol = integ(x0=xs_k, z0=zs_k, p=pu_val)
+        xf, zf = np.asarray(sol["xf"]), np.asarray(sol["zf"]) if nz else np.zeros((0, seg.size))
+        keep = np.isin(seg, inside)
+        X_parts.append(xf[:, keep])
+        Z_parts.append(zf[:, keep])
+        xs_k, zs_k = xf[:, -1], (zf[:, -1] if nz else zs_k)
+    X = np.hstack(X_parts) * xn[:, None]
+    Z = np.hstack(Z_parts) * zn[:, None] if nz else np.zeros((0, grid.size))
     if t_out[0] == 0.0:
         if nz:
             # consistent z at t = 0 (idas computed it; solve it again here for the output)

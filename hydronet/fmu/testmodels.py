@@ -1,16 +1,20 @@
-"""Models used by the FMU tests and ``benchmarks/bench_fmu.py``.
+"""Models used by the FMU tests and ``benchmarks/bench_fmu.py``: small circuits built from
+:mod:`hydronet.components` and compiled by :func:`hydronet.compile` (the real ``System``).
 
-Two kinds: hand-written stand-in systems (:mod:`hydronet.fmu.standin`) that exercise the FMU layer
-without the engine, and real circuits built from :mod:`hydronet.components` and compiled by
-:func:`hydronet.compile`.
+* ``series_orifices`` -- a flow input fills a volume that drains through two orifices in series (one
+  algebraic loop, the node pressure ``o1.b.p`` is a tear variable) into a second volume and through a
+  third orifice into a tank; an unconnected sine block gives a RealOutput. Stiff.
+* ``stiff_msd_circuit`` -- two masses, a very stiff damped spring between them and a soft spring to
+  the ground, driven by a force input; eigenvalues down to about -1e6 1/s, no algebraic loop.
+* ``step_pi_flow`` -- a step (a parameter-dependent breakpoint ``step.t0``) feeds a limited PI
+  controller (a cross-parameter constraint ``ctrl.y_max > ctrl.y_min``) whose output is the flow of a
+  source filling a volume drained by an orifice into a tank.
 """
 from __future__ import annotations
 
 from typing import Any, Callable
 
-from .standin import orifice_loop_system, stiff_msd_system
-
-__all__ = ["series_orifices_circuit", "stiff_msd_circuit", "MODELS", "build_model"]
+__all__ = ["series_orifices_circuit", "stiff_msd_circuit", "step_pi_flow_circuit", "MODELS", "build_model"]
 
 
 def series_orifices_circuit() -> Any:
@@ -55,20 +59,34 @@ def stiff_msd_circuit() -> Any:
     return c
 
 
-#: name -> (builder, constant inputs for simulations, end time)
+def step_pi_flow_circuit() -> Any:
+    """Step (``step.t0`` = 0.05 s, a tunable breakpoint) -> limited PI controller (output limits
+    0..2e-4 m^3/s) -> flow source -> volume (10 cm^3) -> orifice -> tank at 1 bar."""
+    import hydronet as hn
+    from hydronet.components import ControlledFlowSource, LimPI, Orifice, Step, Tank, Volume
+    c = hn.Circuit("step_pi_flow")
+    step = c.add("step", Step(offset=0.5, height=1.0, t0=0.05))
+    ctrl = c.add("ctrl", LimPI(K=1e-4, Ti=0.05, y_min=0.0, y_max=2e-4))
+    src = c.add("src", ControlledFlowSource())
+    vol = c.add("vol", Volume(V=1e-5))
+    ori = c.add("ori", Orifice(A=3e-6))
+    tank = c.add("tank", Tank(p=1e5))
+    c.connect(step.y, ctrl.u)
+    c.connect(ctrl.y, src.u)
+    c.connect(src.port, vol.port, ori.a)
+    c.connect(ori.b, tank.port)
+    return c
+
+
+#: name -> (circuit builder, constant inputs for simulations, end time [s])
 MODELS: dict[str, tuple[Callable[[], Any], dict[str, float], float]] = {
-    "orifice_loop": (orifice_loop_system, {}, 0.2),
-    "stiff_msd": (stiff_msd_system, {}, 0.2),
     "series_orifices": (series_orifices_circuit, {"src.u": 1e-4}, 0.2),
     "stiff_msd_circuit": (stiff_msd_circuit, {"force.u": 10.0}, 0.2),
+    "step_pi_flow": (step_pi_flow_circuit, {}, 0.2),
 }
 
 
 def build_model(name: str) -> Any:
-    """A compiled system of :data:`MODELS` (circuits go through ``hydronet.compile``)."""
-    builder = MODELS[name][0]
-    obj = builder()
-    if hasattr(obj, "f_ode"):
-        return obj
+    """The compiled ``System`` of the circuit :data:`MODELS` names (``hydronet.compile``)."""
     import hydronet as hn
-    return hn.compile(obj)
+    return hn.compile(MODELS[name][0]())

@@ -157,7 +157,13 @@ fmi2Status fmi2EnterInitializationMode(fmi2Component comp) {
 }
 
 fmi2Status fmi2ExitInitializationMode(fmi2Component comp) {
+    char why[512];
     HN_CHECK(M_INIT, "fmi2ExitInitializationMode");
+    if (hn_check_constraints(c->m, why, sizeof(why))) {
+        hn_logf(c->m, HN_LOG_ERROR, "logStatusError", "fmi2ExitInitializationMode: parameter values refused: %s", why);
+        c->m->s.mode = M_ERROR;
+        return fmi2Error;
+    }
     if (hn_derivatives(c->m)) {
         hn_logf(c->m, HN_LOG_ERROR, "logStatusError", "initialization failed: the model equations cannot be evaluated at the start values");
         c->m->s.mode = M_ERROR;
@@ -229,7 +235,11 @@ fmi2Status fmi2GetString(fmi2Component comp, const fmi2ValueReference vr[], size
 
 fmi2Status fmi2SetReal(fmi2Component comp, const fmi2ValueReference vr[], size_t nvr, const fmi2Real value[]) {
     size_t i;
+    int params_set = 0;
+    char why[400];
+    double psave[HN_NP_A];
     HN_CHECK(M_INSTANTIATED | M_INIT | M_EVENT | M_CONT | M_STEP, "fmi2SetReal");
+    memcpy(psave, c->m->s.p, sizeof(psave));
     for (i = 0; i < nvr; i++) {
         int idx, kind = hn_vr_kind(vr[i], &idx), mode = c->m->s.mode, rc;
         if (kind == HN_VR_INVALID) {
@@ -245,13 +255,31 @@ fmi2Status fmi2SetReal(fmi2Component comp, const fmi2ValueReference vr[], size_t
             hn_logf(c->m, HN_LOG_ERROR, "logStatusError", "fmi2SetReal: parameter %s can only be changed in event mode", hn_vr_name(vr[i]));
             return fmi2Error;
         }
+        if (kind == HN_VR_PARAM) {
+            if (hn_param_violation(idx, value[i], why, sizeof(why))) {
+                hn_logf(c->m, HN_LOG_ERROR, "logStatusError", "fmi2SetReal: parameter %s: %s", hn_vr_name(vr[i]), why);
+                goto refuse;
+            }
+            params_set = 1;
+        }
         rc = hn_set_real(c->m, vr[i], value[i]);
         if (rc) {
             hn_logf(c->m, HN_LOG_ERROR, "logStatusError", "fmi2SetReal: %s is calculated and cannot be set", hn_vr_name(vr[i]));
             return fmi2Error;
         }
     }
+    /* cross-parameter constraints: checked once the whole call is applied; before initialization
+     * ends they are checked by fmi2ExitInitializationMode (the importer may still be setting the others) */
+    if (params_set && !(c->m->s.mode & (M_INSTANTIATED | M_INIT)) && hn_check_constraints(c->m, why, sizeof(why))) {
+        hn_logf(c->m, HN_LOG_ERROR, "logStatusError", "fmi2SetReal: parameter values refused: %s", why);
+        goto refuse;
+    }
     return fmi2OK;
+refuse:
+    /* a refused call changes no parameter */
+    memcpy(c->m->s.p, psave, sizeof(psave));
+    hn_params_changed(c->m);
+    return fmi2Error;
 }
 
 fmi2Status fmi2SetInteger(fmi2Component comp, const fmi2ValueReference vr[], size_t nvr, const fmi2Integer value[]) {
@@ -305,7 +333,7 @@ fmi2Status fmi2SetFMUstate(fmi2Component comp, fmi2FMUstate FMUstate) {
     HN_CHECK(M_ANY, "fmi2SetFMUstate");
     if (!FMUstate) return fmi2Error;
     c->m->s = ((hn_fmi2_state*)FMUstate)->s;
-    hn_invalidate(c->m);
+    hn_params_changed(c->m);
     return fmi2OK;
 }
 
@@ -415,7 +443,7 @@ fmi2Status fmi2NewDiscreteStates(fmi2Component comp, fmi2EventInfo* eventInfo) {
     eventInfo->terminateSimulation = fmi2False;
     eventInfo->nominalsOfContinuousStatesChanged = fmi2False;
     eventInfo->valuesOfContinuousStatesChanged = fmi2False;
-    bp = hn_next_breakpoint(c->m->s.t);
+    bp = hn_next_breakpoint(c->m, c->m->s.t);
     if (isfinite(bp)) {
         eventInfo->nextEventTimeDefined = fmi2True;
         eventInfo->nextEventTime = bp;

@@ -163,7 +163,13 @@ fmi3Status fmi3EnterInitializationMode(fmi3Instance instance, fmi3Boolean tolera
 }
 
 fmi3Status fmi3ExitInitializationMode(fmi3Instance instance) {
+    char why[512];
     HN_CHECK(M_INIT, "fmi3ExitInitializationMode");
+    if (hn_check_constraints(c->m, why, sizeof(why))) {
+        hn_logf(c->m, HN_LOG_ERROR, "logStatusError", "fmi3ExitInitializationMode: parameter values refused: %s", why);
+        c->m->s.mode = M_ERROR;
+        return fmi3Error;
+    }
     if (hn_derivatives(c->m)) {
         hn_logf(c->m, HN_LOG_ERROR, "logStatusError", "initialization failed: the model equations cannot be evaluated at the start values");
         c->m->s.mode = M_ERROR;
@@ -216,8 +222,12 @@ fmi3Status fmi3GetFloat64(fmi3Instance instance, const fmi3ValueReference valueR
 fmi3Status fmi3SetFloat64(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
                           const fmi3Float64 values[], size_t nValues) {
     size_t i;
+    int params_set = 0;
+    char why[400];
+    double psave[HN_NP_A];
     HN_CHECK(M_INSTANTIATED | M_INIT | M_EVENT | M_CONT | M_STEP, "fmi3SetFloat64");
     HN_REQUIRE(nValues == nValueReferences, "fmi3SetFloat64", "nValues must equal nValueReferences (all variables are scalars)");
+    memcpy(psave, c->m->s.p, sizeof(psave));
     for (i = 0; i < nValueReferences; i++) {
         int idx, kind = hn_vr_kind(valueReferences[i], &idx), mode = c->m->s.mode;
         if (kind == HN_VR_INVALID) {
@@ -234,13 +244,31 @@ fmi3Status fmi3SetFloat64(fmi3Instance instance, const fmi3ValueReference valueR
                     hn_vr_name(valueReferences[i]));
             return fmi3Error;
         }
+        if (kind == HN_VR_PARAM) {
+            if (hn_param_violation(idx, values[i], why, sizeof(why))) {
+                hn_logf(c->m, HN_LOG_ERROR, "logStatusError", "fmi3SetFloat64: parameter %s: %s", hn_vr_name(valueReferences[i]), why);
+                goto refuse;
+            }
+            params_set = 1;
+        }
         if (hn_set_real(c->m, valueReferences[i], values[i])) {
             hn_logf(c->m, HN_LOG_ERROR, "logStatusError", "fmi3SetFloat64: %s is calculated and cannot be set",
                     hn_vr_name(valueReferences[i]));
             return fmi3Error;
         }
     }
+    /* cross-parameter constraints: checked once the whole call is applied; before initialization
+     * ends they are checked by fmi3ExitInitializationMode (the importer may still be setting the others) */
+    if (params_set && !(c->m->s.mode & (M_INSTANTIATED | M_INIT)) && hn_check_constraints(c->m, why, sizeof(why))) {
+        hn_logf(c->m, HN_LOG_ERROR, "logStatusError", "fmi3SetFloat64: parameter values refused: %s", why);
+        goto refuse;
+    }
     return fmi3OK;
+refuse:
+    /* a refused call changes no parameter */
+    memcpy(c->m->s.p, psave, sizeof(psave));
+    hn_params_changed(c->m);
+    return fmi3Error;
 }
 
 /* types without variables: any value reference is unknown */
@@ -363,7 +391,7 @@ fmi3Status fmi3SetFMUState(fmi3Instance instance, fmi3FMUState FMUState) {
     HN_CHECK(M_ANY, "fmi3SetFMUState");
     HN_REQUIRE(FMUState != NULL, "fmi3SetFMUState", "null state");
     c->m->s = ((hn_fmi3_state*)FMUState)->s;
-    hn_invalidate(c->m);
+    hn_params_changed(c->m);
     return fmi3OK;
 }
 
@@ -509,7 +537,7 @@ fmi3Status fmi3UpdateDiscreteStates(fmi3Instance instance, fmi3Boolean* discrete
     if (terminateSimulation) *terminateSimulation = fmi3False;
     if (nominalsOfContinuousStatesChanged) *nominalsOfContinuousStatesChanged = fmi3False;
     if (valuesOfContinuousStatesChanged) *valuesOfContinuousStatesChanged = fmi3False;
-    bp = c->type == HN_ME ? hn_next_breakpoint(c->m->s.t) : INFINITY;
+    bp = c->type == HN_ME ? hn_next_breakpoint(c->m, c->m->s.t) : INFINITY;
     if (nextEventTimeDefined) *nextEventTimeDefined = isfinite(bp) ? fmi3True : fmi3False;
     if (nextEventTime) *nextEventTime = isfinite(bp) ? bp : 0.0;
     return fmi3OK;

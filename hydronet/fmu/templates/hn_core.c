@@ -2,6 +2,7 @@
 #include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 
 #include "hn_core.h"
@@ -55,6 +56,11 @@ void hn_reset(hn_model* m) {
     for (i = 0; i < HN_NU; i++) m->s.u[i] = hn_u_default[i];
     m->s.rtol = HN_DEFAULT_RTOL;
     m->n_steps = m->n_rejected = m->n_newton_fail = 0;
+    hn_params_changed(m);
+}
+
+void hn_params_changed(hn_model* m) {
+    m->bp_ok = 0;
     hn_invalidate(m);
 }
 
@@ -285,7 +291,7 @@ int hn_set_real(hn_model* m, unsigned int vr, double value) {
     int i;
     switch (hn_vr_kind(vr, &i)) {
     case HN_VR_STATE: if (m->s.x[i] != value) { m->s.x[i] = value; hn_invalidate(m); } return 0;
-    case HN_VR_PARAM: if (m->s.p[i] != value) { m->s.p[i] = value; hn_invalidate(m); } return 0;
+    case HN_VR_PARAM: if (m->s.p[i] != value) { m->s.p[i] = value; hn_params_changed(m); } return 0;
     case HN_VR_INPUT: if (m->s.u[i] != value) { m->s.u[i] = value; hn_invalidate(m); } return 0;
     case HN_VR_DER:
     case HN_VR_OUTPUT:
@@ -332,6 +338,107 @@ int hn_directional(hn_model* m, const double* dx, const double* du, double* dxdo
 }
 
 /* ------------------------------------------------------------------------------------------ */
+/* parameters: ranges, component constraints, time events (functions of p)                    */
+
+/* 1 (and why in buf) when value is outside the declared range of parameter i, as Parameter.violation */
+int hn_param_violation(int i, double value, char* buf, size_t n) {
+    char v[40];
+    hn_format_value(v, sizeof(v), value, "");
+    if (!isfinite(value)) { snprintf(buf, n, "must be finite, got %s", v); return 1; }
+    if (hn_p_positive[i] && !(value > 0.0)) { snprintf(buf, n, "must be > 0, got %s", v); return 1; }
+    if (value < hn_p_min[i]) {
+        char b[40];
+        hn_format_value(b, sizeof(b), hn_p_min[i], "");
+        snprintf(buf, n, "must be >= %s, got %s", b, v);
+        return 1;
+    }
+    if (value > hn_p_max[i]) {
+        char b[40];
+        hn_format_value(b, sizeof(b), hn_p_max[i], "");
+        snprintf(buf, n, "must be <= %s, got %s", b, v);
+        return 1;
+    }
+    return 0;
+}
+
+/* a number as Python's repr would write it (the shortest of %.15g..%.17g that reads back), or fmt */
+void hn_format_value(char* buf, size_t n, double value, const char* fmt) {
+    int digits;
+    if (fmt && fmt[0]) { snprintf(buf, n, fmt, value); return; }
+    if (!isfinite(value)) { snprintf(buf, n, isnan(value) ? "nan" : (value > 0 ? "inf" : "-inf")); return; }
+    for (digits = 15; digits <= 17; digits++) {
+        snprintf(buf, n, "%.*g", digits, value);
+        if (strtod(buf, NULL) == value) break;
+    }
+    if (!strpbrk(buf, ".eEn") && strlen(buf) + 2 < n) strcat(buf, ".0");
+}
+
+static int hn_call_p(hn_model* m, hn_cfun f, const double* p, double* out) {
+    m->arg[0] = p;
+    m->res[0] = out;
+    return f(m->arg, m->res, m->iw, m->w, 0);
+}
+
+/* 0 when every component constraint holds for the current parameters; else -1 and the message of
+ * the first violated one (owner.parameter: why) in buf */
+int hn_check_constraints(hn_model* m, char* buf, size_t n) {
+#if HN_NCHECK > 0
+    int k;
+    if (hn_call_p(m, HN_FUN_CHECK, m->s.p, m->ok)) { snprintf(buf, n, "the constraint check failed"); return -1; }
+    for (k = 0; k < HN_NCHECK; k++) {
+        if (m->ok[k] == 0.0) {
+#if HN_NSHOW > 0
+            if (hn_call_p(m, HN_FUN_SHOW, m->s.p, m->shown)) { int j; for (j = 0; j < HN_NSHOW; j++) m->shown[j] = NAN; }
+#endif
+            hn_constraint_text(k, m->s.p, m->shown, buf, n);
+            return -1;
+        }
+    }
+#else
+    (void)m; (void)buf; (void)n;
+#endif
+    return 0;
+}
+
+/* the time events breaks(p): non-finite ones dropped, sorted, duplicates removed */
+static void hn_update_breakpoints(hn_model* m) {
+#if HN_NBREAKS > 0
+    double raw[HN_NBREAKS];
+    int i, j, n = 0;
+    m->nbp = 0;
+    m->bp_ok = 1;
+    if (hn_call_p(m, HN_FUN_BREAKS, m->s.p, raw)) {
+        hn_logf(m, HN_LOG_WARNING, "logStatusError", "the event times could not be evaluated; no time events");
+        return;
+    }
+    for (i = 0; i < HN_NBREAKS; i++) {
+        double b = raw[i];
+        if (!isfinite(b)) continue;
+        for (j = n; j > 0 && m->bp[j - 1] > b; j--) m->bp[j] = m->bp[j - 1];   /* insertion sort */
+        m->bp[j] = b;
+        n++;
+    }
+    m->nbp = 0;
+    for (i = 0; i < n; i++) {
+        if (m->nbp == 0 || m->bp[i] != m->bp[m->nbp - 1]) m->bp[m->nbp++] = m->bp[i];
+    }
+#else
+    m->nbp = 0;
+    m->bp_ok = 1;
+#endif
+}
+
+/* the first time event after t for the current parameters, INFINITY when none */
+double hn_next_breakpoint(hn_model* m, double t) {
+    int i;
+    if (!m->bp_ok) hn_update_breakpoints(m);
+    for (i = 0; i < m->nbp; i++) {
+        if (m->bp[i] > t + 1e-12 * fabs(t) + 1e-14) return m->bp[i];
+    }
+    return INFINITY;
+}
+
+/* ------------------------------------------------------------------------------------------ */
 /* co-simulation: Rodas3 (Sandu et al. 1997), stiffly accurate, L-stable                        */
 
 static const double hn_ros_a[6] = {0.0, 2.0, 0.0, 2.0, 0.0, 1.0};   /* a21 a31 a32 a41 a42 a43 */
@@ -339,14 +446,6 @@ static const double hn_ros_c[6] = {4.0, 1.0, -1.0, 1.0, -1.0, -8.0 / 3.0};
 static const double hn_ros_m[4] = {2.0, 0.0, 1.0, 1.0};
 static const double hn_ros_alpha[4] = {0.0, 0.0, 1.0, 1.0};
 static const double hn_ros_gamma[4] = {0.5, 1.5, 0.0, 0.0};
-
-double hn_next_breakpoint(double t) {
-    int i;
-    for (i = 0; i < HN_NBP; i++) {
-        if (hn_breakpoints[i] > t * (1.0 + 1e-12) + 1e-14) return hn_breakpoints[i];
-    }
-    return INFINITY;
-}
 
 /* set (t, x), solve z and evaluate xdot into f; 0 on success */
 static int hn_rhs_at(hn_model* m, double t, const double* x, double* f) {
@@ -428,7 +527,7 @@ int hn_integrate(hn_model* m, double t_end) {
         if (h > t_end - t) h = t_end - t;
     }
     while (t < t_end) {
-        double hstep, t_stop = t_end, bp = hn_next_breakpoint(t), errn, fac;
+        double hstep, t_stop = t_end, bp = hn_next_breakpoint(m, t), errn, fac;
         int failed = 0;
         if (bp < t_stop) t_stop = bp;
         hmin = 1e-14 * (fabs(t) > 1.0 ? fabs(t) : 1.0);

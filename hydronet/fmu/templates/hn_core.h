@@ -6,6 +6,11 @@
  * L-stable Rosenbrock method (Rodas3, order 3 with an order-2 error estimate) that uses
  * the exact Jacobian of the reduced ODE.
  *
+ * Parameters stay tunable: the time events are the generated function breaks(p), evaluated
+ * again whenever a parameter changes, and a parameter value is refused when it is outside its
+ * declared range (hn_param_violation) or breaks a component constraint check(p)
+ * (hn_check_constraints, whose message names owner.parameter).
+ *
  * Part of hydronet; this file is a template copied into every exported FMU.
  */
 #ifndef HN_CORE_H
@@ -62,6 +67,10 @@ typedef struct {
     int pivx[HN_NX_A];
     double K[4][HN_NX_A];
     double xbase[HN_NX_A], zbase[HN_NZ_A], xnew[HN_NX_A], f0[HN_NX_A], err[HN_NX_A];
+    /* time events for the current parameters: sorted, distinct, finite; valid while bp_ok */
+    double bp[HN_NBREAKS_A];
+    int nbp, bp_ok;
+    double ok[HN_NCHECK_A], shown[HN_NSHOW_A];
     /* statistics */
     long n_steps, n_rejected, n_newton_fail;
     /* environment */
@@ -87,7 +96,11 @@ int hn_get_real(hn_model* m, unsigned int vr, double* value);
 int hn_set_real(hn_model* m, unsigned int vr, double value);
 int hn_directional(hn_model* m, const double* dx, const double* du, double* dxdot, double* dy);
 int hn_integrate(hn_model* m, double t_end);
-double hn_next_breakpoint(double t);
+double hn_next_breakpoint(hn_model* m, double t);
+void hn_params_changed(hn_model* m);
+int hn_param_violation(int i, double value, char* buf, size_t n);
+int hn_check_constraints(hn_model* m, char* buf, size_t n);
+void hn_format_value(char* buf, size_t n, double value, const char* fmt);
 
 void hn_logf(hn_model* m, int level, const char* category, const char* fmt, ...);
 
