@@ -134,3 +134,28 @@ def test_bad_input_path_is_reported():
     sys_ = hn.compile(ex.mass_spring_damper_circuit())
     with pytest.raises(KeyError, match="neither an external input nor a parameter"):
         an.linearize(sys_, inputs=["nope.u"])
+
+
+def test_batched_state_matrices_and_dominant_modes_equal_the_one_at_a_time_path():
+    from hydronet.analysis.examples import feedback_loop_circuit
+    from hydronet.analysis.linearize import dominant_modes, max_real_parts, modes_of, state_matrices
+    system = hn.compile(feedback_loop_circuit())
+    ops = [hn.steady_state(system, params={"damper.d": d}) for d in (1.0, 5.0, 30.0, 200.0)]
+    A = state_matrices(system, np.array([o.x for o in ops]), np.array([o.z for o in ops]).reshape(len(ops), -1),
+                       np.array([o.p for o in ops]), np.array([o.u for o in ops]).reshape(len(ops), -1))
+    mr, fr, dm, st = dominant_modes(A, system.x_nominal)
+    np.testing.assert_allclose(max_real_parts(A, system.x_nominal), mr, rtol=1e-12)
+    for k, op in enumerate(ops):
+        lm = an.linearize(system, op, inputs=[], outputs=[])
+        np.testing.assert_allclose(A[k], lm.A, rtol=1e-12, atol=0)
+        modes = lm.eig()
+        assert (mr[k], fr[k], dm[k]) == (modes.max_real, modes.dominant.frequency, modes.dominant.damping)
+        assert system.states[st[k]] == modes.dominant.states[0]
+    # random matrices with real modes and conjugate pairs, against modes_of
+    rng = np.random.default_rng(3)
+    M = rng.normal(size=(40, 5, 5))
+    mr, fr, dm, st = dominant_modes(M)
+    for k in range(len(M)):
+        modes = modes_of(M[k], list("abcde"))
+        assert (mr[k], fr[k], dm[k]) == (modes.max_real, modes.dominant.frequency, modes.dominant.damping)
+        assert "abcde"[st[k]] == modes.dominant.states[0]

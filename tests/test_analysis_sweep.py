@@ -159,3 +159,93 @@ def test_input_axis_in_a_2d_map_either_way_followed(pcv):
                                                     rel=1e-7)
     with pytest.raises(hn.errors.ParameterError):
         an.stability_map(pcv, {"valve.F_MM": F_M}, workers=0)
+
+
+# --------------------------------------------------------------------------------------------
+# the batched machinery equals the point-by-point path
+
+
+def test_batched_map_equals_point_by_point_solves(loop, serial_map):
+    m = serial_map
+    assert m.backend == "serial"
+    for i in (0, 7, 15, 23):
+        for j in (0, 3, 7):
+            op = hn.steady_state(loop, params={"damper.d": D_VALUES[i], "edge.K_x": KX_VALUES[j]})
+            modes = an.linearize(loop, op, inputs=[], outputs=[]).eig()
+            assert m.max_real[i, j] == pytest.approx(modes.max_real, rel=1e-9, abs=1e-9)
+            assert m.frequency[i, j] == pytest.approx(modes.dominant.frequency, rel=1e-9, abs=1e-9)
+            assert m.damping[i, j] == pytest.approx(modes.dominant.damping, rel=1e-9, abs=1e-12)
+            assert m.dominant_state[i, j] == modes.dominant.states[0]
+            assert m.rank_deficiency[i, j] == op.rank_deficiency
+            np.testing.assert_allclose(m.states[i, j], op.x, rtol=1e-10, atol=1e-12 * loop.x_nominal.max())
+
+
+def test_newton_batch_rows_are_independent_and_match_steady_state(loop):
+    from hydronet.solvers.initialization import _scales, newton_batch
+    d = np.linspace(2.0, 50.0, 5)
+    P = np.array([loop.param_vector({"damper.d": v}) for v in d])
+    U = np.zeros((len(d), len(loop.inputs)))
+    w0 = np.repeat((np.concatenate([loop.x_start(), loop.z_guess()]) / _scales(loop))[None], len(d), axis=0)
+    sol = newton_batch(loop, w0, P, U)
+    assert sol.ok.all() and np.all(sol.residual <= 1e-9) and np.all(sol.rank_deficiency == 0)
+    for k, v in enumerate(d):
+        alone = newton_batch(loop, w0[k:k + 1], P[k:k + 1], U[k:k + 1])
+        np.testing.assert_array_equal(alone.w[0], sol.w[k])           # bit for bit, whatever the batch
+        op = hn.steady_state(loop, params={"damper.d": v})
+        np.testing.assert_allclose(sol.x(loop)[k], op.x, rtol=1e-10, atol=1e-12 * loop.x_nominal.max())
+    # a problem it cannot settle is reported, not raised
+    bad = newton_batch(loop, w0[:1] + np.nan, P[:1], U[:1])
+    assert not bad.ok[0] and bad.rank_deficiency[0] == -1
+
+
+def test_brent_generator_takes_the_steps_of_scipy_brentq():
+    from scipy.optimize import brentq
+
+    from hydronet.analysis.sweep import _brent
+    for f, a, b in [(lambda x: x ** 3 - 2 * x - 5, 2.0, 3.0), (np.tanh, -1.0, 3.0), (lambda x: np.exp(x) - 1e3, 0, 20)]:
+        seen = []
+        gen = _brent(a, b, 1e-10, 1e-12, 60)
+        x = next(gen)
+        try:
+            while True:
+                seen.append(x)
+                x = gen.send(f(x))
+        except StopIteration as stop:
+            root = stop.value
+        calls = []
+        assert root == brentq(lambda x: calls.append(x) or f(x), a, b, xtol=1e-10, rtol=1e-12, maxiter=60)
+        assert seen == calls
+
+
+def test_automatic_workers_stay_in_process_for_a_small_map(loop, serial_map):
+    m = an.stability_map(loop, {"damper.d": D_VALUES}, {"edge.K_x": KX_VALUES}, workers=None,
+                         outputs=["vol.port.p"])
+    assert m.backend == "serial" and m.workers == 0
+    np.testing.assert_array_equal(m.max_real, serial_map.max_real)
+    np.testing.assert_array_equal(m.crossings, serial_map.crossings)
+
+
+def test_map_with_a_tear_variable_equals_point_by_point_solves():
+    """Two orifices in series (the middle pressure torn): batched Newton in (xs, zs) and g_z
+    elimination of the batched state matrices."""
+    import hydronet.components as hc
+    ckt = hn.Circuit("series")
+    sup = ckt.add("supply", hc.ControlledPressureSource())
+    o1, o2 = ckt.add("o1", hc.Orifice(A=1e-6)), ckt.add("o2", hc.Orifice(A=2e-6))
+    vol, load, tank = ckt.add("vol", hc.Volume(V=1e-5, p0=30e5)), ckt.add("load", hc.Orifice(A=1e-6)), ckt.add("tank", hc.Tank())
+    ckt.connect(sup.port, o1.a)
+    ckt.connect(o1.b, o2.a)
+    ckt.connect(o2.b, vol.port, load.a)
+    ckt.connect(load.b, tank.port)
+    s = hn.compile(ckt)
+    assert s.nz >= 1
+    u_sup = np.linspace(50e5, 150e5, 6)
+    areas = [5e-7, 1e-6, 3e-6]
+    m = an.stability_map(s, {"supply.u": u_sup}, {"load.A": areas}, workers=0, outputs=["o1.b.p"])
+    assert m.ok.all() and not m.failures
+    for i, uv in enumerate(u_sup):
+        for j, a in enumerate(areas):
+            op = hn.steady_state(s, params={"load.A": a}, inputs={"supply.u": uv})
+            assert m.max_real[i, j] == pytest.approx(an.linearize(s, op, inputs=[], outputs=[]).eig().max_real,
+                                                     rel=1e-9)
+            assert m.values["o1.b.p"][i, j] == pytest.approx(op["o1.b.p"], rel=1e-9)

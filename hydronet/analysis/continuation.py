@@ -32,9 +32,9 @@ import casadi as ca
 import numpy as np
 
 from ..errors import HydronetError, ParameterError
-from ..solvers.initialization import OperatingPoint, _steady_functions, steady_state
+from ..solvers.initialization import OperatingPoint, _scales, _steady_functions, newton_batch, steady_state
 
-__all__ = ["Branch", "follow_branch"]
+__all__ = ["Branch", "follow_branch", "BranchSet", "follow_branches"]
 
 
 @dataclass
@@ -298,50 +298,11 @@ def _natural(system, param, kind, values, params, start, inputs, hold, guess, t,
     hist: list[tuple[float, np.ndarray]] = []   # last consecutive good points (lambda, w)
 
     for k, lam in enumerate(vals):
-        op: OperatingPoint | None = None
-        why = ""
-        pred = None
-        if len(hist) >= 2:
-            (l0, w0), (l1, w1) = hist[-2], hist[-1]
-            pred = w1 + (w1 - w0) * ((lam - l1) / (l1 - l0)) if l1 != l0 else w1
-        elif hist:
-            pred = hist[-1][1]
-        tries = [pred] if pred is not None else [None]
-        if len(hist) >= 2:
-            tries.append(hist[-1][1])            # plain previous solution
-        for g in tries:
-            try:
-                op = solve(lam, g)
-                break
-            except (HydronetError, np.linalg.LinAlgError, ValueError, RuntimeError) as exc:
-                why = str(exc)
-        if op is None and hist:
-            # sub-steps from the last good point
-            l_prev, w_prev = hist[-1]
-            for h in range(1, max_halvings + 1):
-                n_sub = 2 ** h
-                w_here, lam_here, w_before, lam_before = w_prev, l_prev, None, None
-                try:
-                    for j in range(1, n_sub + 1):
-                        lam_j = l_prev + (lam - l_prev) * j / n_sub
-                        g = w_here
-                        if w_before is not None and lam_here != lam_before:
-                            g = w_here + (w_here - w_before) * ((lam_j - lam_here) / (lam_here - lam_before))
-                        opj = solve(lam_j, g)
-                        w_before, lam_before = w_here, lam_here
-                        w_here, lam_here = np.concatenate([opj.x, opj.z]), lam_j
-                    op = opj
-                    substeps[k] = n_sub
-                    break
-                except (HydronetError, np.linalg.LinAlgError, ValueError, RuntimeError) as exc:
-                    why = str(exc)
-        if op is None and cold_restart and hist:
-            # last resort: a cold start from the start values (may land on another branch)
-            try:
-                op = solve(lam, None)
-                restarted.append(k)
-            except (HydronetError, np.linalg.LinAlgError, ValueError, RuntimeError) as exc:
-                why = str(exc)
+        op, why, pred, n_sub, cold = _natural_step(solve, float(lam), hist, None, max_halvings, cold_restart)
+        if n_sub:
+            substeps[k] = n_sub
+        if cold:
+            restarted.append(k)
         if op is None:
             points.append(None)
             errors[k] = why or "no steady state found"
@@ -361,6 +322,186 @@ def _natural(system, param, kind, values, params, start, inputs, hold, guess, t,
         if callback is not None:
             callback(k, points[-1])
     return Branch(param, vals, points, errors, jumps, substeps, kind=kind)
+
+
+def _predictor(hist: list[tuple[float, np.ndarray]], lam: float) -> np.ndarray | None:
+    """Secant through the last two good points, or the last one, or None (no history)."""
+    if len(hist) >= 2:
+        (l0, w0), (l1, w1) = hist[-2], hist[-1]
+        return w1 + (w1 - w0) * ((lam - l1) / (l1 - l0)) if l1 != l0 else w1
+    return hist[-1][1] if hist else None
+
+
+def _natural_step(solve: Callable[[float, np.ndarray | None], OperatingPoint], lam: float,
+                  hist: list[tuple[float, np.ndarray]], failed_first: str | None, max_halvings: int,
+                  cold_restart: bool) -> tuple[OperatingPoint | None, str, np.ndarray | None, int, bool]:
+    """One point of natural-parameter continuation: predictor, plain previous solution, sub-steps,
+    cold restart, in that order.
+
+    ``hist`` holds the last good points ``(lambda, w)`` (``w = (x, z)``, physical units);
+    ``failed_first`` is the error of a first try from the predictor made elsewhere (a batched
+    Newton solve), which is then retried here with ``steady_state`` all the same.
+
+    Returns ``(op or None, why it failed, predictor, sub-steps used (0: none), cold restart used)``.
+    """
+    op: OperatingPoint | None = None
+    why = failed_first or ""
+    pred = _predictor(hist, lam)
+    tries = [pred] if pred is not None else [None]
+    if len(hist) >= 2:
+        tries.append(hist[-1][1])            # plain previous solution
+    for g in tries:
+        try:
+            return solve(lam, g), "", pred, 0, False
+        except _SOLVE_ERRORS as exc:
+            why = str(exc)
+    if hist:
+        # sub-steps from the last good point
+        l_prev, w_prev = hist[-1]
+        for h in range(1, max_halvings + 1):
+            n_sub = 2 ** h
+            w_here, lam_here, w_before, lam_before = w_prev, l_prev, None, None
+            try:
+                for j in range(1, n_sub + 1):
+                    lam_j = l_prev + (lam - l_prev) * j / n_sub
+                    g = w_here
+                    if w_before is not None and lam_here != lam_before:
+                        g = w_here + (w_here - w_before) * ((lam_j - lam_here) / (lam_here - lam_before))
+                    opj = solve(lam_j, g)
+                    w_before, lam_before = w_here, lam_here
+                    w_here, lam_here = np.concatenate([opj.x, opj.z]), lam_j
+                return opj, "", pred, n_sub, False
+            except _SOLVE_ERRORS as exc:
+                why = str(exc)
+    if cold_restart and hist:
+        # last resort: a cold start from the start values (may land on another branch)
+        try:
+            return solve(lam, None), "", pred, 0, True
+        except _SOLVE_ERRORS as exc:
+            why = str(exc)
+    return op, why, pred, 0, False
+
+
+# --------------------------------------------------------------------------------------------
+# many branches at once (the lines of a stability map)
+
+
+@dataclass
+class BranchSet:
+    """``L`` branches followed along the same parameter values, as arrays.
+
+    Attributes
+    ----------
+    param : str
+        The continuation path (a parameter or an external input).
+    values : numpy.ndarray
+        Its values, shape ``(n,)``.
+    ok : numpy.ndarray of bool
+        Shape ``(L, n)``: an operating point was found.
+    x, z, p, u : numpy.ndarray
+        States, tear variables, parameter and input vectors, shapes ``(L, n, nx)`` and so on
+        (physical units; NaN states where not ok).
+    rank_deficiency : numpy.ndarray of int
+        As ``OperatingPoint.rank_deficiency``; -1 where not ok.
+    errors : list of dict of int to str
+        Per branch: index -> why the point failed.
+    fallbacks : int
+        Points the batched Newton solve did not settle, solved one at a time by ``steady_state``
+        (with the sub-step and restart strategy of :func:`follow_branch`).
+    """
+
+    param: str
+    values: np.ndarray
+    ok: np.ndarray
+    x: np.ndarray
+    z: np.ndarray
+    p: np.ndarray
+    u: np.ndarray
+    rank_deficiency: np.ndarray
+    errors: list[dict[int, str]]
+    fallbacks: int = 0
+
+
+def follow_branches(system: Any, param: str, values: Sequence[float] | np.ndarray,
+                    lines: Sequence[tuple[dict[str, float], dict[str, float]]], *,
+                    start: dict[str, float] | None = None, hold: list[str] | None = None, t: float = 0.0,
+                    tol: float = 1e-9, max_halvings: int = 4, cold_restart: bool = True) -> BranchSet:
+    """Natural-parameter continuation of several branches along ``param``, solved together.
+
+    Branch ``l`` has the other parameters and inputs ``lines[l] = (params, inputs)``. At each
+    value every branch's point is solved by one batched Newton iteration
+    (:func:`hydronet.solvers.initialization.newton_batch`) from the predictor of
+    :func:`follow_branch` (secant through the last two points, the last point, or the start
+    values); a point it does not settle gets the full strategy of ``follow_branch``
+    (``steady_state`` from the predictor and the previous point, sub-steps, cold restart). A
+    branch's points do not depend on which other branches share the batch.
+
+    Parameters
+    ----------
+    system : System
+    param : str
+        Parameter or external-input path followed.
+    values : array_like
+        Its values, in order.
+    lines : sequence of (dict, dict)
+        Parameter and input overrides of each branch (range-checked here at ``values[0]`` only:
+        the caller checks the grid).
+    start, hold, t, tol, max_halvings, cold_restart
+        As for :func:`follow_branch`.
+
+    Returns
+    -------
+    BranchSet
+    """
+    vals = np.asarray(values, dtype=float).ravel()
+    n, L = len(vals), len(lines)
+    kind = _kind_of(system, param, float(vals[0]) if n else 0.0)
+    index = system.parameters.index(param) if kind == "parameter" else system.inputs.index(param)
+    nx, nz = system.nx, system.nz
+    nw = nx + nz
+    scale = _scales(system)
+    P0 = np.array([system.param_vector(_with_value(param, kind, vals[0], pr, inp)[0]) if n else
+                   system.param_vector(pr) for pr, inp in lines]).reshape(L, -1)
+    U0 = np.array([system.input_vector(_with_value(param, kind, vals[0], pr, inp)[1]) if n else
+                   system.input_vector(inp) for pr, inp in lines]).reshape(L, -1)
+    w_cold = np.concatenate([system.x_start(None, start), system.z_guess(start)])
+    ok = np.zeros((L, n), dtype=bool)
+    W = np.full((L, n, nw), np.nan)
+    Pk = np.repeat(P0[:, None, :], n, axis=1)
+    Uk = np.repeat(U0[:, None, :], n, axis=1)
+    (Pk if kind == "parameter" else Uk)[:, :, index] = vals[None, :]
+    rd = np.full((L, n), -1, dtype=int)
+    errors: list[dict[int, str]] = [{} for _ in range(L)]
+    hists: list[list[tuple[float, np.ndarray]]] = [[] for _ in range(L)]
+    fallbacks = 0
+    for k, lam in enumerate(vals):
+        lam = float(lam)
+        pred = np.array([_predictor(h, lam) if h else w_cold for h in hists]).reshape(L, nw)
+        sol = newton_batch(system, pred / scale, Pk[:, k], Uk[:, k], t=t, tol=tol, hold=hold)
+        w_phys = sol.w * scale
+        for li in range(L):
+            if sol.ok[li]:
+                w, rd[li, k] = w_phys[li], sol.rank_deficiency[li]
+            else:
+                fallbacks += 1
+                pr, inp = lines[li]
+
+                def solve(lv: float, w_guess: np.ndarray | None, pr=pr, inp=inp) -> OperatingPoint:
+                    prv, inpv = _with_value(param, kind, lv, pr, inp)
+                    g = None if w_guess is None else _point(system, t, w_guess[:nx], w_guess[nx:])
+                    return steady_state(system, params=prv, start=start, inputs=inpv, guess=g, t=t, tol=tol,
+                                        hold=hold)
+                op, why, _, _, _ = _natural_step(solve, lam, hists[li], "batched Newton did not converge",
+                                                 max_halvings, cold_restart)
+                if op is None:
+                    errors[li][k] = why or "no steady state found"
+                    hists[li] = hists[li][-1:]     # no secant across a gap
+                    continue
+                w, rd[li, k] = np.concatenate([op.x, op.z]), op.rank_deficiency
+            ok[li, k] = True
+            W[li, k] = w
+            hists[li] = (hists[li] + [(lam, w)])[-2:]
+    return BranchSet(param, vals, ok, W[:, :, :nx], W[:, :, nx:], Pk, Uk, rd, errors, fallbacks)
 
 
 # --------------------------------------------------------------------------------------------

@@ -24,7 +24,8 @@ import numpy as np
 
 from ..solvers.initialization import OperatingPoint, steady_state
 
-__all__ = ["LinearModel", "Mode", "Modes", "linearize", "jacobian_functions"]
+__all__ = ["LinearModel", "Mode", "Modes", "linearize", "jacobian_functions", "state_matrices",
+           "dominant_modes"]
 
 def jacobian_functions(system: Any) -> ca.Function:
     """CasADi function ``(t, x, z, p, u) -> (f_x, f_z, f_u, f_p, g_x, g_z, g_u, g_p, h_x, h_z, h_u, h_p)``.
@@ -45,6 +46,149 @@ def _build_jacobians(system: Any) -> ca.Function:
     outs = [ca.densify(ca.jacobian(e, v)) for e in (f, g, h) for v in (x, z, u, p)]
     return ca.Function("linearization", [t, x, z, p, u], outs, ["t", "x", "z", "p", "u"],
                        [f"{e}_{v}" for e in "fgh" for v in "xzup"])
+
+
+# --------------------------------------------------------------------------------------------
+# many linearizations at once
+
+#: points per call of the mapped Jacobian function (the last chunk is padded)
+_CHUNK = 256
+
+
+def _mapped_state_jacobians(system: Any, n: int):
+    """Buffered caller of ``(t, x, z, p, u) -> (f_x, f_z, g_x, g_z)`` (dense) mapped over ``n``
+    points; one per thread (its buffers are state)."""
+    from ..solvers.problem import FastCall
+
+    def build():
+        t = ca.SX.sym("t")
+        x, z = ca.SX.sym("x", system.nx), ca.SX.sym("z", system.nz)
+        p, u = ca.SX.sym("p", len(system.parameters)), ca.SX.sym("u", len(system.inputs))
+        f = system.f_ode(t, x, z, p, u)
+        g = system.g_alg(t, x, z, p, u)
+        outs = [ca.densify(ca.jacobian(e, v)) for e in (f, g) for v in (x, z)]
+        fun = ca.Function("state_jacobians", [t, x, z, p, u], outs)
+        return FastCall(fun.map(n) if n > 1 else fun)
+    return system.cache.get(("state_jacobians_map", n), build, per_thread=True)
+
+
+def state_matrices(system: Any, x: np.ndarray, z: np.ndarray, p: np.ndarray, u: np.ndarray,
+                   t: float = 0.0) -> np.ndarray:
+    """State matrices ``A = f_x - f_z g_z^-1 g_x`` [1/s] at ``N`` points in few CasADi calls.
+
+    The same matrices as :func:`linearize` gives one at a time (exact CasADi Jacobians, tear
+    variables eliminated by the implicit function theorem).
+
+    Parameters
+    ----------
+    system : System
+    x, z, p, u : numpy.ndarray
+        States, tear variables, parameters and inputs per point (physical units), shapes
+        ``(N, nx)``, ``(N, nz)``, ``(N, n_p)``, ``(N, n_u)``.
+    t : float
+        Time [s].
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape ``(N, nx, nx)``; NaN for a point where ``g_z`` is singular.
+    """
+    x, z, p, u = (np.atleast_2d(np.asarray(a, dtype=float)) for a in (x, z, p, u))
+    n = x.shape[0]
+    nx, nz = system.nx, system.nz
+    A = np.empty((n, nx, nx))
+    size = min(n, _CHUNK)
+    fc = _mapped_state_jacobians(system, size)
+    fc.set(0, np.full(size, float(t)))
+    for lo in range(0, n, size):
+        take = np.arange(lo, lo + size).clip(max=n - 1)     # pad with the last point
+        outs = fc(None, x[take].ravel(), z[take].reshape(size, nz).ravel(),
+                  p[take].reshape(size, -1).ravel(), u[take].reshape(size, -1).ravel())
+        fx, fz, gx, gz = [o.reshape(size, c, r).transpose(0, 2, 1)
+                          for o, (r, c) in zip(outs, [(nx, nx), (nx, nz), (nz, nx), (nz, nz)])]
+        m = min(size, n - lo)
+        if nz:
+            try:
+                dz = -np.linalg.solve(gz[:m], gx[:m])
+            except np.linalg.LinAlgError:
+                dz = np.full((m, nz, nx), np.nan)
+                for k in range(m):
+                    try:
+                        dz[k] = -np.linalg.solve(gz[k], gx[k])
+                    except np.linalg.LinAlgError:
+                        pass
+            A[lo:lo + m] = fx[:m] + fz[:m] @ dz
+        else:
+            A[lo:lo + m] = fx[:m]
+    return A
+
+
+def dominant_modes(A: np.ndarray, scale: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray,
+                                                                            np.ndarray, np.ndarray]:
+    """Largest real part and the dominant mode of each of a stack of state matrices.
+
+    Vectorized :func:`modes_of` followed by ``Modes.dominant``: the same eigen-solve of the scaled
+    matrix, the same ordering (largest real part, then least damped; a conjugate pair stands as
+    its member with ``imag >= 0``) and the same participation factors.
+
+    Parameters
+    ----------
+    A : numpy.ndarray
+        Shape ``(N, n, n)`` [1/s], finite.
+    scale : numpy.ndarray, optional
+        The states' nominal magnitudes (conditioning, as in ``modes_of``).
+
+    Returns
+    -------
+    max_real : numpy.ndarray
+        Largest real part [1/s] (``-inf`` for ``n = 0``).
+    frequency : numpy.ndarray
+        Damped frequency of the dominant mode [Hz].
+    damping : numpy.ndarray
+        Its damping ratio [-] (1 for ``n = 0``).
+    state : numpy.ndarray of int
+        Index of the state with the largest participation in it (-1 for ``n = 0``).
+    """
+    N, n = A.shape[0], A.shape[1]
+    if n == 0:
+        return np.full(N, -np.inf), np.zeros(N), np.ones(N), np.full(N, -1)
+    s = np.ones(n) if scale is None else np.where(np.asarray(scale) > 0, scale, 1.0)
+    As = A * s[None, None, :] / s[None, :, None]
+    lam, V = np.linalg.eig(As)
+    Vt = V.transpose(0, 2, 1)
+    try:
+        P = np.abs(Vt * np.linalg.inv(V))
+    except np.linalg.LinAlgError:
+        P = np.empty(V.shape)
+        for k in range(N):
+            try:
+                P[k] = np.abs(Vt[k] * np.linalg.inv(V[k]))
+            except np.linalg.LinAlgError:
+                P[k] = np.abs(Vt[k]) ** 2
+    tot = P.sum(axis=2, keepdims=True)
+    P = P / np.where(tot > 0, tot, 1.0)
+    zeta = _damping(lam)
+    order = np.lexsort((zeta, -lam.real), axis=-1)
+    lam = np.take_along_axis(lam, order, axis=1)
+    zeta = np.take_along_axis(zeta, order, axis=1)
+    P = np.take_along_axis(P, order[:, :, None], axis=1)
+    conj_there = np.isclose(lam[:, None, :], np.conj(lam)[:, :, None], rtol=1e-9, atol=1e-12).any(axis=2)
+    skip = (lam.imag < 0) & conj_there
+    first = np.argmax(~skip, axis=1)            # a row of all-skips cannot happen (a pair has imag > 0)
+    rows = np.arange(N)
+    lam_d = lam[rows, first]
+    state = np.argsort(-P[rows, first], axis=-1)[:, 0]
+    return (lam.real.max(axis=1), np.abs(lam_d.imag) / (2 * np.pi), zeta[rows, first], state)
+
+
+def max_real_parts(A: np.ndarray, scale: np.ndarray | None = None) -> np.ndarray:
+    """Largest real part of the eigenvalues [1/s] of each of a stack ``(N, n, n)`` of matrices
+    (eigenvalues only; ``-inf`` for ``n = 0``)."""
+    N, n = A.shape[0], A.shape[1]
+    if n == 0:
+        return np.full(N, -np.inf)
+    s = np.ones(n) if scale is None else np.where(np.asarray(scale) > 0, scale, 1.0)
+    return np.linalg.eigvals(A * s[None, None, :] / s[None, :, None]).real.max(axis=1)
 
 
 # --------------------------------------------------------------------------------------------

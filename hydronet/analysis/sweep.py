@@ -1,10 +1,16 @@
 """Parameter sweeps and stability maps over one or two parameters or external inputs, in parallel.
 
 A map is cut into *lines*: for each value of the other parameter, the steady state is followed
-along one parameter (``follow``) by natural-parameter continuation
-(:func:`~hydronet.analysis.follow_branch`), and at every point the system is linearized and its
-eigenvalues computed. Lines are independent and run on a local process pool (default) or on a
-Dask cluster (``client=``); the result does not depend on where a line ran.
+along one parameter (``follow``) by natural-parameter continuation, and at every point the
+system is linearized and its eigenvalues computed. The lines are independent; they are solved in
+blocks of up to ``_BLOCK_LINES`` lines together: one batched Newton solve per followed value for
+all lines of the block (:func:`~hydronet.analysis.continuation.follow_branches`, the strategy of
+:func:`~hydronet.analysis.follow_branch` for the points it does not settle), one mapped
+Jacobian call and one stacked eigen-solve for all points
+(:func:`~hydronet.analysis.linearize.state_matrices`,
+:func:`~hydronet.analysis.linearize.dominant_modes`) and Brent's method on every boundary
+crossing in lockstep. Blocks run in this process, on a local process pool or on a Dask cluster
+(``client=``); a line's result does not depend on its block or where the block ran.
 
 Workers get the pickled System (serialized CasADi functions plus plain data, see
 :mod:`hydronet.parallel`), sent once per worker: no recompilation, and user-defined component
@@ -20,10 +26,10 @@ from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
-from ..errors import ParameterError
+from ..errors import HydronetError, ParameterError
 from ..parallel import run_tasks
-from .continuation import _kind_of, _with_value, follow_branch
-from .linearize import linearize
+from ..solvers.initialization import OperatingPoint
+from .continuation import _kind_of, _with_value, follow_branches
 
 __all__ = ["StabilityMap", "stability_map", "boundary_lines"]
 
@@ -70,6 +76,8 @@ class StabilityMap:
         Seconds for the whole map.
     workers : int
         Processes used (0: in this process).
+    line_times : numpy.ndarray
+        Seconds per line (its block's time shared equally by the block's lines).
     backend : str
         ``"serial"``, ``"processes"`` or ``"dask"``.
     """
@@ -225,21 +233,30 @@ def boundary_lines(v1: np.ndarray, v2: np.ndarray, f: np.ndarray, level: float =
 
 
 # --------------------------------------------------------------------------------------------
-# one line of the map (runs in a worker)
+# a block of lines of the map (runs in this process or in a worker)
+
+#: lines solved together (one batched Newton solve per followed value)
+_BLOCK_LINES = 64
+_REFINE_ERRORS = (HydronetError, np.linalg.LinAlgError, ValueError, RuntimeError)
+#: projected seconds of in-process work beyond which ``workers=None`` starts a process pool
+_POOL_WORTH_S = 4.0
 
 
 @dataclass
-class _LineTask:
-    index: int                       # index along the non-followed axis (0 for a 1-D map)
+class _BlockTask:
+    indices: list[int]               # indices along the non-followed axis (0 for a 1-D map)
+    lines: list[tuple[dict[str, float], dict[str, float]]]    # (params, inputs) per line
     follow: str
     values: np.ndarray
-    fixed: dict[str, float]
     start: dict[str, float] | None
-    inputs: dict[str, float] | None
     hold: list[str] | None
     outputs: list[str]
     refine: bool
     refine_tol: float
+
+    @property
+    def n_points(self) -> int:
+        return len(self.indices) * len(self.values)
 
 
 @dataclass
@@ -257,76 +274,172 @@ class _LineResult:
     seconds: float
 
 
-def _evaluate(system: Any, op: Any) -> tuple[float, float, float, str]:
-    modes = linearize(system, op, inputs=[], outputs=[]).eig()
-    dom = modes.dominant
-    if dom is None:
-        return -np.inf, 0.0, 1.0, ""
-    return modes.max_real, dom.frequency, dom.damping, dom.states[0] if dom.states else ""
+def _outputs_at(system: Any, paths: list[str], x, z, p, u) -> np.ndarray:
+    """Recorded outputs at a stack of points, shape ``(N, len(paths))``."""
+    n = len(x)
+    if not paths or n == 0:
+        return np.zeros((n, len(paths)))
+    rows = [system.output_index(q) for q in paths]
+    f = system.f_out.map(n) if n > 1 else system.f_out
+    y = np.array(f(0.0, x.T, z.T, p.T, u.T)).reshape(len(system.outputs), n).T
+    return y[:, rows]
 
 
-def _run_line(system: Any, task: _LineTask) -> _LineResult:
+def _run_block(system: Any, task: _BlockTask) -> list[_LineResult]:
+    """Continuation, linearization and eigenvalues of every point of a block of lines, batched."""
+    from .linearize import dominant_modes, state_matrices
     t0 = _time.perf_counter()
-    n = len(task.values)
-    nx = system.nx
-    mr = np.full(n, np.nan)
-    fr = np.full(n, np.nan)
-    dm = np.full(n, np.nan)
-    dom = [""] * n
-    rd = np.full(n, -1, dtype=int)
-    xs = np.full((n, nx), np.nan)
-    ys = np.full((n, len(task.outputs)), np.nan)
-    branch = follow_branch(system, task.follow, task.values, params=task.fixed, start=task.start,
-                           inputs=task.inputs, hold=task.hold)
-    errors = dict(branch.errors)
-    for j, op in enumerate(branch.points):
-        if op is None:
-            continue
-        try:
-            mr[j], fr[j], dm[j], dom[j] = _evaluate(system, op)
-        except (np.linalg.LinAlgError, ValueError) as exc:   # singular g_z, say
-            errors[j] = f"linearization failed: {exc}"
-            continue
-        rd[j] = op.rank_deficiency
-        xs[j] = op.x
-        if task.outputs:
-            ys[j] = [op[p] for p in task.outputs]
-    crossings: list[float] = []
-    if task.refine:
-        crossings = _refine(system, task, branch, mr)
-    return _LineResult(task.index, mr, fr, dm, dom, rd, xs, ys, errors, crossings, _time.perf_counter() - t0)
-
-
-def _refine(system: Any, task: _LineTask, branch: Any, mr: np.ndarray) -> list[float]:
-    """Root of max_real along the line between grid points of opposite sign (Brent's method,
-    each evaluation warm-started from the nearest solution)."""
-    from scipy.optimize import brentq
-
-    from ..solvers.initialization import steady_state
+    L, n, nx = len(task.indices), len(task.values), system.nx
+    bs = follow_branches(system, task.follow, task.values, task.lines, start=task.start, hold=task.hold)
+    mr, fr, dm = (np.full((L, n), np.nan) for _ in range(3))
+    dom_i = np.full((L, n), -1, dtype=int)
+    lin_ok = bs.ok.copy()
+    errors = [dict(e) for e in bs.errors]
+    if bs.ok.any():
+        A = state_matrices(system, bs.x[bs.ok], bs.z[bs.ok], bs.p[bs.ok], bs.u[bs.ok])
+        fin = np.isfinite(A).all(axis=(1, 2))
+        res = [np.full(len(A), np.nan), np.full(len(A), np.nan), np.full(len(A), np.nan), np.full(len(A), -1)]
+        if fin.any():
+            for r, v in zip(res, dominant_modes(A[fin], system.x_nominal)):
+                r[fin] = v
+        for arr, r in zip((mr, fr, dm, dom_i), res):
+            arr[bs.ok] = r
+        bad = np.zeros((L, n), dtype=bool)
+        bad[bs.ok] = ~fin
+        for li, k in zip(*np.nonzero(bad)):
+            errors[li][int(k)] = "linearization failed: singular loop Jacobian g_z or non-finite Jacobian"
+        lin_ok &= ~bad
+    mr[~lin_ok], fr[~lin_ok], dm[~lin_ok] = np.nan, np.nan, np.nan
+    xs = np.where(lin_ok[..., None], bs.x, np.nan)
+    ys = np.full((L, n, len(task.outputs)), np.nan)
+    if task.outputs and lin_ok.any():
+        ys[lin_ok] = _outputs_at(system, task.outputs, bs.x[lin_ok], bs.z[lin_ok], bs.p[lin_ok], bs.u[lin_ok])
+    rd = np.where(lin_ok, bs.rank_deficiency, -1)
+    names = list(system.states)
     out = []
+    crossings = _refine_block(system, task, bs, mr) if task.refine else [[] for _ in task.indices]
+    for li, idx in enumerate(task.indices):
+        dom = [names[d] if ok and d >= 0 else "" for ok, d in zip(lin_ok[li], dom_i[li])]
+        out.append(_LineResult(idx, mr[li], fr[li], dm[li], dom, rd[li], xs[li], ys[li], errors[li], crossings[li], 0.0))
+    seconds = (_time.perf_counter() - t0) / max(L, 1)
+    for r in out:
+        r.seconds = seconds
+    return out
+
+
+def _brent(xa: float, xb: float, xtol: float, rtol: float, maxiter: int):
+    """Brent's root finder as a generator: yields the abscissae to evaluate, is sent the function
+    values, returns the root (``StopIteration.value``). The same steps as ``scipy.optimize.brentq``
+    (its C implementation), so that many roots can be found in lockstep with batched evaluations;
+    raises RuntimeError when ``maxiter`` is exceeded, ValueError without a sign change."""
+    xpre, xcur = xa, xb
+    xblk = fblk = spre = scur = 0.0
+    fpre = yield xpre
+    fcur = yield xcur
+    if fpre == 0:
+        return xpre
+    if fcur == 0:
+        return xcur
+    if np.signbit(fpre) == np.signbit(fcur):
+        raise ValueError("f(a) and f(b) must have different signs")
+    for _ in range(maxiter):
+        if fpre != 0 and fcur != 0 and np.signbit(fpre) != np.signbit(fcur):
+            xblk, fblk = xpre, fpre
+            spre = scur = xcur - xpre
+        if abs(fblk) < abs(fcur):
+            xpre, xcur, xblk = xcur, xblk, xcur
+            fpre, fcur, fblk = fcur, fblk, fcur
+        delta = (xtol + rtol * abs(xcur)) / 2
+        sbis = (xblk - xcur) / 2
+        if fcur == 0 or abs(sbis) < delta:
+            return xcur
+        if abs(spre) > delta and abs(fcur) < abs(fpre):
+            if xpre == xblk:                       # interpolate
+                stry = -fcur * (xcur - xpre) / (fcur - fpre)
+            else:                                  # extrapolate (inverse quadratic)
+                dpre = (fpre - fcur) / (xpre - xcur)
+                dblk = (fblk - fcur) / (xblk - xcur)
+                stry = -fcur * (fblk * dblk - fpre * dpre) / (dblk * dpre * (fblk - fpre))
+            if 2 * abs(stry) < min(abs(spre), 3 * abs(sbis) - delta):
+                spre, scur = scur, stry            # good short step
+            else:
+                spre = scur = sbis                 # bisect
+        else:
+            spre = scur = sbis                     # bisect
+        xpre, fpre = xcur, fcur
+        xcur = xcur + (scur if abs(scur) > delta else (delta if sbis > 0 else -delta))
+        fcur = yield xcur
+    raise RuntimeError(f"Brent's method did not converge in {maxiter} iterations")
+
+
+def _refine_block(system: Any, task: _BlockTask, bs: Any, mr: np.ndarray) -> list[list[float]]:
+    """Roots of max_real along each line between grid points of opposite sign: Brent's method
+    for every crossing of the block in lockstep, each round's evaluations batched (a Newton
+    solve warm-started from the crossing's previous solution, ``steady_state`` where that
+    fails, then the eigenvalues). A failed refinement falls back to linear interpolation."""
+    from ..solvers.initialization import _scales, newton_batch, steady_state
+    from .linearize import max_real_parts, state_matrices
     v = task.values
-    for j in range(len(v) - 1):
-        a, b = mr[j], mr[j + 1]
-        if not (np.isfinite(a) and np.isfinite(b)) or (a < 0) == (b < 0):
-            continue
-        if a == 0.0 or b == 0.0:
-            out.append(float(v[j] if a == 0.0 else v[j + 1]))
-            continue
-        guess = {"op": branch.points[j]}
-        kind = "parameter" if task.follow in system.parameters else "input"
-
-        def fun(lam: float) -> float:
-            pr, inp = _with_value(task.follow, kind, lam, task.fixed, task.inputs)
-            op = steady_state(system, params=pr, start=task.start, inputs=inp, guess=guess["op"],
-                              hold=task.hold)
-            guess["op"] = op
-            return _evaluate(system, op)[0]
-
-        try:
-            root = brentq(fun, v[j], v[j + 1], xtol=task.refine_tol * abs(v[j + 1] - v[j]), rtol=1e-12, maxiter=60)
-        except Exception:   # noqa: BLE001 - a failed refinement falls back to interpolation
-            root = v[j] + (v[j + 1] - v[j]) * a / (a - b)
-        out.append(float(root))
+    out: list[list[float]] = [[] for _ in task.indices]
+    jobs = []                                   # (line, slot in out[line], generator, w, j)
+    for line in range(len(task.indices)):
+        for j in range(len(v) - 1):
+            a, b = mr[line, j], mr[line, j + 1]
+            if not (np.isfinite(a) and np.isfinite(b)) or (a < 0) == (b < 0):
+                continue
+            if a == 0.0 or b == 0.0:
+                out[line].append(float(v[j] if a == 0.0 else v[j + 1]))
+                continue
+            interp = float(v[j] + (v[j + 1] - v[j]) * a / (a - b))
+            out[line].append(interp)
+            gen = _brent(float(v[j]), float(v[j + 1]), task.refine_tol * abs(v[j + 1] - v[j]), 1e-12, 60)
+            jobs.append([line, len(out[line]) - 1, gen, np.concatenate([bs.x[line, j], bs.z[line, j]]), j, None])
+    if not jobs:
+        return out
+    kind = "parameter" if task.follow in system.parameters else "input"
+    col = (system.parameters if kind == "parameter" else system.inputs).index(task.follow)
+    scale, nx, size = _scales(system), system.nx, len(jobs)
+    for job in jobs:
+        job[5] = next(job[2])
+    active = list(jobs)
+    while active:
+        rows = np.arange(size).clip(max=len(active) - 1)        # fixed batch size: pad with the last
+        lam = np.array([active[r][5] for r in rows])
+        P = np.array([bs.p[active[r][0], active[r][4]] for r in rows])
+        U = np.array([bs.u[active[r][0], active[r][4]] for r in rows])
+        (P if kind == "parameter" else U)[:, col] = lam
+        W0 = np.array([active[r][3] for r in rows]) / scale
+        sol = newton_batch(system, W0, P, U, hold=task.hold)
+        W = sol.w * scale
+        good = sol.ok.copy()
+        for r in np.flatnonzero(~sol.ok[:len(active)]):
+            line, _, _, w_prev, j, _ = active[r]
+            fixed, line_inputs = task.lines[line]
+            pr, inp = _with_value(task.follow, kind, float(lam[r]), fixed, line_inputs)
+            try:
+                op = steady_state(system, params=pr, start=task.start, inputs=inp, hold=task.hold,
+                                  guess=OperatingPoint(system, 0.0, w_prev[:nx], w_prev[nx:], P[r], U[r], 0.0))
+            except _REFINE_ERRORS:
+                continue
+            W[r], good[r] = np.concatenate([op.x, op.z]), True
+        A = state_matrices(system, W[:, :nx], W[:, nx:], P, U)
+        f = np.full(size, np.nan)
+        fin = good & np.isfinite(A).all(axis=(1, 2))
+        if fin.any():
+            f[fin] = max_real_parts(A[fin], system.x_nominal)
+        still = []
+        for r, job in enumerate(active):
+            if not fin[r]:
+                continue                         # evaluation failed: keep the interpolation
+            job[3] = W[r]
+            try:
+                job[5] = job[2].send(float(f[r]))
+                still.append(job)
+            except StopIteration as stop:
+                out[job[0]][job[1]] = float(stop.value)
+            except (RuntimeError, ValueError):
+                pass
+        active = still
     return out
 
 
@@ -373,6 +486,46 @@ def _axis(arg: Mapping[str, Sequence[float]], which: str) -> tuple[str, np.ndarr
     return str(path), v
 
 
+def _validate_grid(system: Any, axes: list[tuple[str, np.ndarray]], kinds: dict[str, str],
+                   base: dict[str, float], base_inputs: dict[str, float]) -> None:
+    """Check every grid point with the real System (ranges, then the component constraints of
+    all points in one call of ``f_check``); the first bad point is re-checked by
+    ``system.param_vector`` so that its ``ParameterError`` names the culprit."""
+    names = [a[0] for a in axes]
+
+    def point(combo) -> dict[str, float]:
+        pr = dict(base)
+        for n, v in zip(names, combo):
+            if kinds[n] == "parameter":
+                pr[n] = float(v)
+        return pr
+
+    system.input_vector(base_inputs)
+    system.param_vector(base)
+    for k, (n, vals) in enumerate(axes):
+        firsts = [float(a[1][0]) for a in axes]
+        if kinds[n] == "input":
+            system.input_vector({**base_inputs, n: float(vals[0])})
+            continue
+        for v in vals:
+            if system.declarations[n].violation(float(v)):
+                firsts[k] = float(v)
+                system.param_vector(point(firsts))       # raises, naming the path
+    if not system.constraints:
+        return
+    grids = np.meshgrid(*[a[1] for a in axes], indexing="ij")
+    combos = np.stack([g.ravel() for g in grids], axis=1)
+    P = np.repeat(system.param_vector(base)[None], len(combos), axis=0)
+    for k, n in enumerate(names):
+        if kinds[n] == "parameter":
+            P[:, system.parameters.index(n)] = combos[:, k]
+    check = system.f_check.map(len(P)) if len(P) > 1 else system.f_check
+    ok = np.asarray(check(P.T), dtype=float).reshape(-1, len(P))
+    bad = np.flatnonzero((ok == 0.0).any(axis=0))
+    if bad.size:
+        system.param_vector(point(combos[bad[0]]))       # raises with the component's message
+
+
 def stability_map(system: Any, axis1: Mapping[str, Sequence[float]], axis2: Mapping[str, Sequence[float]] | None = None,
                   *, params: dict[str, float] | None = None, start: dict[str, float] | None = None,
                   inputs: dict[str, float] | None = None, hold: list[str] | None = None,
@@ -406,8 +559,10 @@ def stability_map(system: Any, axis1: Mapping[str, Sequence[float]], axis2: Mapp
     refine_tol : float
         Tolerance of the refinement, relative to the grid step.
     workers : int, optional
-        Worker processes of the local pool; default ``os.cpu_count()``; ``0`` runs in this
-        process. Ignored when ``client`` is given.
+        Worker processes of the local pool; ``0`` runs in this process. Default (None):
+        automatic, in this process unless the first block's time projects the rest to more than
+        ``_POOL_WORTH_S`` seconds, then the rest on one process per core (a pool's start-up
+        costs about a second). Ignored when ``client`` is given.
     client : distributed.Client, optional
         Run the lines on this Dask cluster instead.
     start_method : str
@@ -452,37 +607,60 @@ def stability_map(system: Any, axis1: Mapping[str, Sequence[float]], axis2: Mapp
     outputs = list(outputs)
     for pth in outputs:
         system.output_index(pth)
-    # validate every grid point with the real System (range and consistency checks)
-    grids = np.meshgrid(*[a[1] for a in axes], indexing="ij")
-    system.input_vector(base_inputs)
-    for combo in zip(*[g.ravel() for g in grids]):
-        pr, inp = dict(base), dict(base_inputs)
-        for n, v in zip(names, combo):
-            (pr if kinds[n] == "parameter" else inp)[n] = float(v)
-        system.param_vector(pr)
-        if len(inp) > len(base_inputs):
-            system.input_vector(inp)
+    _validate_grid(system, axes, kinds, base, base_inputs)
     inputs = base_inputs
 
     k_follow = names.index(follow)
     other = [a for a in axes if a[0] != follow]
     fvals = axes[k_follow][1]
-    tasks = []
     if other:
         opath, ovals = other[0]
-        for i, val in enumerate(ovals):
-            fixed, line_inputs = _with_value(opath, kinds[opath], float(val), base, inputs)
-            tasks.append(_LineTask(i, follow, fvals, fixed, start, line_inputs, hold, outputs, refine, refine_tol))
+        lines = [(i, *_with_value(opath, kinds[opath], float(val), base, inputs)) for i, val in enumerate(ovals)]
     else:
-        tasks.append(_LineTask(0, follow, fvals, base, start, inputs, hold, outputs, refine, refine_tol))
+        lines = [(0, base, inputs)]
 
-    bar = _Bar(progress, len(tasks) * len(fvals))
-    results, backend, n_workers = run_tasks(system, _run_line, tasks, workers=workers, client=client,
-                                            start_method=start_method,
-                                            on_result=lambda i, r: bar.step(len(fvals)))
+    def blocks(n_blocks: int) -> list[_BlockTask]:
+        n_blocks = max(n_blocks, -(-len(lines) // _BLOCK_LINES))
+        return [_BlockTask([ln[0] for ln in part], [(ln[1], ln[2]) for ln in part], follow, fvals, start, hold,
+                           outputs, refine, refine_tol)
+                for part in (lines[k::n_blocks] for k in range(n_blocks)) if part]
+
+    bar = _Bar(progress, len(lines) * len(fvals))
+    step = lambda i, r: bar.step(len(r) * len(fvals))          # noqa: E731
+    if client is not None or workers:
+        n_par = len(client.scheduler_info().get("workers", {})) if client is not None else int(workers)
+        results, backend, n_workers = run_tasks(system, _run_block, blocks(2 * max(n_par, 1)), workers=workers,
+                                                client=client, start_method=start_method, on_result=step)
+    else:
+        results, backend, n_workers = _run_auto(system, blocks(1), workers, start_method, step)
     bar.close()
-    return _assemble(system, axes, follow, k_follow, outputs, results, _time.perf_counter() - t_start,
+    flat = [r for block in results for r in block]
+    return _assemble(system, axes, follow, k_follow, outputs, flat, _time.perf_counter() - t_start,
                      n_workers, backend)
+
+
+def _run_auto(system: Any, tasks: list[_BlockTask], workers: int | None, start_method: str,
+              step: Callable[[int, Any], None]) -> tuple[list[Any], str, int]:
+    """In this process (``workers=0``); for ``workers=None`` the first block in this process, the
+    rest on a pool of one process per core when its projected in-process time would exceed
+    ``_POOL_WORTH_S`` (the pool's start-up costs about a second)."""
+    import os
+    results: list[Any] = []
+    t0 = _time.perf_counter()
+    for k, task in enumerate(tasks):
+        results.append(_run_block(system, task))
+        step(k, results[-1])
+        rest = tasks[k + 1:]
+        if workers is None and rest and (os.cpu_count() or 1) > 1:
+            done = sum(t.n_points for t in tasks[:k + 1])
+            left = sum(t.n_points for t in rest)
+            if (_time.perf_counter() - t0) * left / done > _POOL_WORTH_S:
+                n = min(os.cpu_count() or 1, len(rest))
+                more, backend, n_workers = run_tasks(system, _run_block, rest, workers=n,
+                                                     start_method=start_method,
+                                                     on_result=step)
+                return results + more, backend, n_workers
+    return results, "serial", 0
 
 
 def _assemble(system: Any, axes, follow, k_follow, outputs, results, wall, n_workers, backend) -> StabilityMap:
