@@ -54,7 +54,7 @@ def test_failures_past_a_fold_are_flagged_and_the_rest_kept():
     qf = 2 / 3 * 1e-11 * 1e5
     q = np.linspace(-2 * qf, 2 * qf, 21)          # the lower branch ends at q = +qf (index 15)
     seen = []
-    br = an.follow_branch(sys_, "src.q", q, start={"vol.port.p": 1e5 - 3e5},
+    br = an.follow_branch(sys_, "src.q", q, cold_restart=False, start={"vol.port.p": 1e5 - 3e5},
                           callback=lambda k, op: seen.append(k))
     assert seen == list(range(21))
     assert br.failed and min(br.failed) >= 15 and set(br.failed) == set(br.errors)

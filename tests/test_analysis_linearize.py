@@ -52,7 +52,7 @@ def test_leaky_volume_eigenvalue_is_minus_G_E_over_V():
 def test_participation_names_the_states_of_each_mode():
     """Two uncoupled subsystems in one circuit: each mode belongs to its own states."""
     ckt = ex.mass_spring_damper_circuit(m=1.0, c=1e4, d=1.0)
-    src = ckt.add("src", hc.FlowSource(q=1e-5))
+    src = ckt.add("src", hc.FlowSource(q=1e-9))
     vol = ckt.add("vol", hc.Volume(V=1e-4))
     leak = ckt.add("leak", hc.LaminarResistance(G=1e-14))   # slow: about -0.17 1/s
     tank = ckt.add("tank", hc.Tank())

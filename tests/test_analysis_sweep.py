@@ -62,18 +62,19 @@ def test_map_matches_analytic_hurwitz_boundary(serial_map, tmp_path):
     assert "stable" in m.summary()
 
 
-def test_failed_points_are_nan_and_recorded(tmp_path):
+def test_points_past_a_fold_land_on_the_other_branch(tmp_path):
+    """Past the fold of the lower branch the steady state (Newton, then pseudo-transient
+    continuation) is found on the upper branch; every point obeys the branch eigenvalue law."""
     sys_ = hn.compile(ex.fold_circuit())
     qf = 2 / 3 * 1e-11 * 1e5
     q = np.linspace(-2 * qf, 2 * qf, 21)
     m = an.stability_map(sys_, {"src.q": q}, workers=0, start={"vol.port.p": 1e5 - 3e5})
-    bad = [k[0] for k in m.failures]
-    assert bad and min(bad) >= 15
-    assert np.isnan(m.max_real[bad]).all() and np.isfinite(m.max_real[:15]).all()
-    # on the lower branch lambda = -(dq/dp) E/V with dq/dp = -g1 + 3 g3 dp^2
-    dp = m.states[:15, 0] - 1e5
+    assert not m.failures and np.isfinite(m.max_real).all()
+    dp = m.states[:, 0] - 1e5
+    assert (dp[:15] < -1e5).all() and (dp[16:] > 1e5).all()     # lower branch, then the upper one
+    # on a branch lambda = -(dq/dp) E/V with dq/dp = -g1 + 3 g3 dp^2
     lam = -(-1e-11 + 3 * 1e-11 / 3e10 * dp ** 2) * 1.65e9 / 1e-4
-    np.testing.assert_allclose(m.max_real[:15], lam, rtol=1e-8)
+    np.testing.assert_allclose(m.max_real, lam, rtol=1e-8, atol=1e-3)
     m.plot(tmp_path / "map1d.png")
 
 

@@ -1,0 +1,162 @@
+"""Physical range of an operating point: absolute pressures, bulk modulus, finite values.
+
+A root of the steady-state equations is only an operating point when it is physical. The checks:
+
+* every value (state, tear variable, output) is finite;
+* every absolute pressure -- an ``across`` variable in Pa (a hydraulic port pressure) or a state
+  in Pa (a volume's pressure) -- is at or above the lowest pressure its fluid can carry: the
+  fluid's vapour pressure ``<fluid>.p_vap`` [Pa] where the fluid model declares one (a root
+  below it is an error), else 0 Pa absolute. The default ``Fluid`` has no cavitation model (and
+  no ``p_vap``): a root below vacuum is then reported by a :class:`CavitationWarning` naming the
+  variable and component, not refused (``warnings.simplefilter("error", CavitationWarning)``
+  refuses it);
+* the bulk modulus of the oil, ``E0 + Kp*p`` [Pa], is positive at every such pressure. A root
+  where it vanishes is spurious: ``V/E(p) * p' = q`` is satisfied there by ``E = 0``, not by a
+  balance of flows.
+
+Pressure differences (``dp`` of an orifice, in Pa, kind ``internal``) may be negative and are
+not checked.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import HydronetWarning
+from ..system import System
+
+__all__ = ["PressureCheck", "pressure_checks", "RangeViolation", "first_violation", "batch_physical",
+           "CavitationWarning"]
+
+
+class CavitationWarning(HydronetWarning):
+    """An absolute pressure below vacuum where the fluid has no cavitation model (no ``p_vap``)."""
+
+#: relative allowance below the limit (rounding of a root near vacuum) [-] of the nominal pressure
+_SLACK = 1e-9
+#: a bulk modulus at or below this fraction of E0 counts as zero (a root of E0 + Kp*p = 0 to rounding) [-]
+_SLACK_E = 1e-6
+
+
+@dataclass(frozen=True)
+class PressureCheck:
+    """One absolute pressure to check: where it is read, its component and its fluid's parameters."""
+
+    path: str                 # output path (or state path) of the pressure
+    owner: str                # component that declares it
+    state: int | None         # index in x when it is a state, else None
+    output: int | None        # index in y when it is an output, else None
+    fluid: str                # fluid prefix ("fluid", "line.fluid")
+    i_E0: int | None          # parameter index of <fluid>.E0
+    i_Kp: int | None          # parameter index of <fluid>.Kp
+    i_pvap: int | None        # parameter index of <fluid>.p_vap, None: limit 0 Pa absolute
+    nominal: float            # nominal value [Pa] (for the rounding allowance)
+
+
+def _owner(system: System, path: str) -> str:
+    info = system.variables.get(path)
+    owner = getattr(info, "owner", None) or system.owners.get(path)
+    return owner or path.rsplit(".", 1)[0]
+
+
+def pressure_checks(system: System) -> list[PressureCheck]:
+    """The absolute pressures of ``system`` (cached in ``system.cache``)."""
+    def build() -> list[PressureCheck]:
+        pidx = {name: i for i, name in enumerate(system.parameters)}
+        oidx = {name: i for i, name in enumerate(system.outputs)}
+        sidx = {name: i for i, name in enumerate(system.states)}
+        paths: list[str] = []
+        for path in system.states:
+            if system.units.get(path) == "Pa":
+                paths.append(path)
+        for path, info in system.variables.items():
+            if getattr(info, "kind", None) == "across" and getattr(info, "unit", None) == "Pa" \
+                    and path in oidx and path not in sidx:
+                paths.append(path)
+        out = []
+        for path in paths:
+            owner = _owner(system, path)
+            fluid = system.fluid_of.get(owner, "fluid")
+            info = system.variables.get(path)
+            nominal = float(getattr(info, "nominal", 1e5) or 1e5)
+            out.append(PressureCheck(path, owner, sidx.get(path), oidx.get(path), fluid, pidx.get(f"{fluid}.E0"),
+                                     pidx.get(f"{fluid}.Kp"), pidx.get(f"{fluid}.p_vap"), abs(nominal)))
+        return out
+    return system.cache.get("pressure_checks", build)
+
+
+@dataclass(frozen=True)
+class RangeViolation:
+    """The first value of an operating point outside the physical range."""
+
+    kind: str                 # "nonfinite", "bulk_modulus", "pressure" or "vacuum" (no p_vap: a warning)
+    path: str
+    owner: str
+    value: float
+    limit: float              # the limit crossed [Pa] (NaN for "nonfinite")
+    state: int | None = None  # state index when the variable is a state
+
+    def describe(self) -> str:
+        """One phrase naming the variable, its component and the limit."""
+        if self.kind == "nonfinite":
+            return f"{self.path} (component {self.owner}) is {self.value}"
+        if self.kind == "bulk_modulus":
+            return (f"{self.path} = {self.value:.6g} Pa (component {self.owner}), where the oil's bulk modulus "
+                    f"E0 + Kp*p = {self.limit:.3g} Pa is zero or negative (to rounding)")
+        if self.kind == "vacuum":
+            return (f"{self.path} = {self.value:.6g} Pa (component {self.owner}) is below vacuum (0 Pa absolute); "
+                    "its fluid has no cavitation model (no vapour pressure p_vap), so the value is not physical")
+        return (f"{self.path} = {self.value:.6g} Pa (component {self.owner}) is below the vapour pressure of its "
+                f"fluid, {self.limit:.6g} Pa")
+
+
+def first_violation(system: System, x: np.ndarray, z: np.ndarray, p: np.ndarray,
+                    y: np.ndarray) -> RangeViolation | None:
+    """The first value outside the physical range at ``(x, z, p)`` with outputs ``y``, or None.
+
+    Order: non-finite values (states, tear variables, outputs), then a vanishing bulk modulus,
+    then pressures below the fluid's limit.
+    """
+    for names, vals in ((system.states, x), (system.algebraics, z), (system.outputs, y)):
+        bad = np.flatnonzero(~np.isfinite(vals))
+        if bad.size:
+            path = names[int(bad[0])]
+            hit = system.state_of(path) if names is not system.states else (int(bad[0]), 1.0)
+            return RangeViolation("nonfinite", path, _owner(system, path), float(vals[bad[0]]), float("nan"),
+                                  hit[0] if hit else None)
+    checks = pressure_checks(system)
+    values = [float(x[c.state]) if c.state is not None else float(y[c.output]) for c in checks]
+    for c, val in zip(checks, values):
+        if c.i_E0 is None:
+            continue
+        e0 = float(p[c.i_E0])
+        e = e0 + (float(p[c.i_Kp]) if c.i_Kp is not None else 0.0) * val
+        if e <= _SLACK_E * abs(e0):
+            return RangeViolation("bulk_modulus", c.path, c.owner, val, e, c.state)
+    for c, val in zip(checks, values):
+        limit = float(p[c.i_pvap]) if c.i_pvap is not None else 0.0
+        if val < limit - _SLACK * c.nominal:
+            return RangeViolation("pressure" if c.i_pvap is not None else "vacuum", c.path, c.owner, val, limit,
+                                  c.state)
+    return None
+
+
+def batch_physical(system: System, x: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """Per row of ``x`` (shape ``(N, nx)``) with parameters ``p`` (``(N, n_p)``): True where every
+    state is finite and every pressure *state* has a positive bulk modulus and is at or above its
+    fluid's vapour pressure where the fluid declares one (the cheap check of batched solves; below
+    vacuum without ``p_vap`` passes, as in :func:`hydronet.steady_state` where it only warns)."""
+    x = np.atleast_2d(x)
+    p = np.atleast_2d(p)
+    ok = np.isfinite(x).all(axis=1)
+    for c in pressure_checks(system):
+        if c.state is None:
+            continue
+        val = x[:, c.state]
+        if c.i_E0 is not None:
+            e = p[:, c.i_E0] + (p[:, c.i_Kp] if c.i_Kp is not None else 0.0) * val
+            ok &= e > _SLACK_E * np.abs(p[:, c.i_E0])
+        if c.i_pvap is not None:
+            ok &= val >= p[:, c.i_pvap] - _SLACK * c.nominal
+    return ok
