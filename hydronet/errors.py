@@ -2,13 +2,17 @@
 
 Every class derives from :class:`HydronetError` and also from the builtin exception a caller
 would catch without knowing hydronet (``ValueError`` for bad values and declarations,
-``KeyError`` for unknown paths, ``RuntimeError`` for failed solves), as python-control does.
+``KeyError`` for unknown paths, ``RuntimeError`` for failed solves, ``OSError`` for files), as
+python-control does. :class:`HydronetWarning` is the category of every warning hydronet issues
+(a ``UserWarning``, so ``warnings.simplefilter("error", hn.errors.HydronetWarning)`` turns them
+into errors).
 """
 from __future__ import annotations
 
 __all__ = [
     "HydronetError", "ModelError", "ParameterError", "ConnectionError_",
     "StructureError", "HighIndexError", "InitializationError", "SolverError", "UnknownPathError",
+    "FileError", "HydronetWarning",
 ]
 
 
@@ -61,3 +65,16 @@ class UnknownPathError(HydronetError, KeyError):
 
     def __str__(self) -> str:  # KeyError would quote the message
         return str(self.args[0]) if self.args else ""
+
+
+class FileError(HydronetError, OSError):
+    """A file cannot be read or written (a directory where a file is expected, no permission);
+    the message names the path and what to do. ``errno``/``filename`` are those of the OS error."""
+
+    def __str__(self) -> str:  # OSError would format (errno, strerror)
+        return str(self.args[0]) if self.args else ""
+
+
+class HydronetWarning(UserWarning):
+    """Something suspicious that does not stop the computation (a linearization away from an
+    equilibrium, a tolerance too loose for the states' scale); the message names the path."""
