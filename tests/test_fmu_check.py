@@ -199,4 +199,7 @@ def test_breakpoint_parameters_are_tunable(tmp_path):
     res = fmpy.simulate_fmu(str(path), fmi_type="ModelExchange", stop_time=0.04, output_interval=1e-3,
                             start_values={"solenoid.t0": t0 + 0.0105}, output=list(system.states)[:1])
     t = res["time"]
-    assert sorted(set(t[1:][np.diff(t) == 0.0])) == pytest.approx([t0 + 0.0105], abs=1e-12)
+    events = np.array(sorted(set(t[1:][np.diff(t) == 0.0])))
+    # the moved time event is among the events (the others are state events of the valve's switching laws)
+    assert np.min(np.abs(events - (t0 + 0.0105))) <= 1e-12
+    assert not np.any(np.abs(events - t0) <= 1e-9), "the event did not move"

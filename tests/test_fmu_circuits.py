@@ -142,7 +142,11 @@ def _errors(case: Case, t: np.ndarray, values: dict[str, np.ndarray], every: int
     """Per state: max |fmu - native| / max |native| on the native grid points ``times[::every]``."""
     t = np.asarray(t, dtype=float)
     k = np.rint(t / ME_GRID).astype(int)
-    assert np.allclose(t, k * ME_GRID, rtol=0, atol=1e-9), "results off the expected grid"
+    # rows at state events (zero crossings of the event indicators) lie between grid points
+    on_grid = np.abs(t - k * ME_GRID) <= 1e-9
+    t, k = t[on_grid], k[on_grid]
+    values = {name: np.asarray(v)[on_grid] for name, v in values.items()}
+    assert t.size and np.allclose(t, k * ME_GRID, rtol=0, atol=1e-9), "results off the expected grid"
     assert k[0] == 0 and k[-1] == len(case.times) - 1, (t[0], t[-1])
     expected = np.arange(0, len(case.times), every)
     assert np.array_equal(np.unique(k), expected), "missing communication/output points"
@@ -188,12 +192,16 @@ def test_export_validates(cases, name, version, record_property):
 
 @pytest.mark.parametrize("name,version", CASES)
 def test_time_events_at_breakpoints(cases, name, version):
-    """fmpy records a row before and after every event: duplicated times are exactly the breakpoints."""
+    """fmpy records a row before and after every event: every breakpoint is among the duplicated times.
+
+    The other events are state events: zero crossings of the FMU's event indicators (the switching
+    functions of the model, hydronet.fmu.events), located by fmpy's CVode.
+    """
     case = cases(name)
     t = _model_exchange(cases, name, version)["time"]
-    events = sorted(set(t[1:][np.diff(t) == 0.0]))
-    assert len(events) == len(case.breakpoints), (events, case.breakpoints)
-    assert np.allclose(events, case.breakpoints, rtol=1e-12, atol=1e-12), (events, case.breakpoints)
+    events = np.array(sorted(set(t[1:][np.diff(t) == 0.0])))
+    for b in case.breakpoints:
+        assert events.size and np.min(np.abs(events - b)) <= 1e-12 * max(1.0, abs(b)), (b, events)
 
 
 @pytest.mark.parametrize("name,version", CASES)

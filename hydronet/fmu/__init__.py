@@ -6,7 +6,7 @@
 * :func:`compare` -- simulate a model natively and as an FMU and report the differences.
 * :class:`FMUBlock` -- an FMU used as a block of a circuit.
 """
-from .errors import (BuildError, FMUError, NotAnFMUError, PlatformError, UnsupportedFeatureError,
+from .errors import (BuildError, FMUError, FMUFileError, NotAnFMUError, PlatformError, UnsupportedFeatureError,
                      VariableNameError)
 from .block import FMUBlock, FMUPort
 from .check import check_model_description
@@ -14,4 +14,4 @@ from .compare import Comparison, VariableError, compare
 from .export import export, last_export_info
 
 __all__ = ["FMUBlock", "FMUPort", "export", "last_export_info", "check_model_description", "compare", "Comparison", "VariableError", "FMUError", "NotAnFMUError", "PlatformError", "VariableNameError",
-           "UnsupportedFeatureError", "BuildError"]
+           "UnsupportedFeatureError", "BuildError", "FMUFileError"]

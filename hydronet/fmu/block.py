@@ -307,7 +307,13 @@ class FMUBlock:
         if self._unzipped is None or not self._unzipped.is_dir():
             import fmpy
             tmp = Path(tempfile.mkdtemp(prefix="hn_fmublock_"))
-            fmpy.extract(str(self.path), str(tmp))
+            try:
+                fmpy.extract(str(self.path), str(tmp))
+            except BaseException as exc:
+                shutil.rmtree(tmp, ignore_errors=True)   # no empty folder left behind
+                if isinstance(exc, Exception):
+                    raise NotAnFMUError(f"{self.path}: cannot unpack the FMU ({exc})") from None
+                raise
             weakref.finalize(self, shutil.rmtree, str(tmp), True)
             self._unzipped = tmp
         return self._unzipped

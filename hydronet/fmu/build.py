@@ -115,6 +115,10 @@ def compile_shared_library(files: dict[str, str], compile_units: list[str], iden
             raise BuildError(f"compiling {identifier} failed ({' '.join(cmd[:3])} ...)", proc.stdout + proc.stderr)
         target.parent.mkdir(parents=True, exist_ok=True)
         tmp_target = target.with_suffix(f".so.{os.getpid()}.tmp")
-        shutil.copyfile(out, tmp_target)
-        os.replace(tmp_target, target)
+        try:
+            shutil.copyfile(out, tmp_target)
+            os.replace(tmp_target, target)
+        except BaseException:
+            tmp_target.unlink(missing_ok=True)   # no partial library left in the cache
+            raise
     return target, False

@@ -17,6 +17,7 @@ that fmpy does not make:
 from __future__ import annotations
 
 import io
+import re
 import xml.etree.ElementTree as ET
 import zipfile
 from dataclasses import dataclass
@@ -25,7 +26,39 @@ from pathlib import Path
 
 from .errors import NotAnFMUError
 
-__all__ = ["check_model_description", "read_model_description_xml"]
+__all__ = ["check_model_description", "read_model_description_xml", "unsafe_entry", "require_fmi_root"]
+
+_DRIVE = re.compile(r"^[A-Za-z]:")
+
+
+def unsafe_entry(name: str) -> str | None:
+    """Why the ZIP entry ``name`` would land outside the folder it is unpacked into, or None.
+
+    An entry is refused when it is absolute (a leading slash or backslash), starts with a drive
+    letter (``C:x``) or has a ``..`` component; an FMU is only ever unpacked inside its own folder.
+    """
+    if name.startswith(("/", "\\")):
+        return "an absolute path"
+    if _DRIVE.match(name):
+        return "a path with a drive letter"
+    if ".." in re.split(r"[\\/]", name):
+        return "a path with a '..' component"
+    return None
+
+
+def _check_entries(p: Path, zf: zipfile.ZipFile) -> None:
+    for name in zf.namelist():
+        why = unsafe_entry(name)
+        if why:
+            raise NotAnFMUError(f"{p}: the archive entry {name!r} is {why}, which would be unpacked outside the "
+                                "FMU's folder; refusing the file (rebuild the FMU with relative entry paths)")
+
+
+def require_fmi_root(root: ET.Element, p: str | PathLike) -> None:
+    """Refuse an XML document whose root element is not ``fmiModelDescription``, saying what it is."""
+    if root.tag != "fmiModelDescription":
+        raise NotAnFMUError(f"{p}: modelDescription.xml is not an FMI model description: its root element is "
+                            f"<{root.tag}>, an FMI 2.0/3.0 model description has <fmiModelDescription>")
 
 
 @dataclass
@@ -47,7 +80,8 @@ def read_model_description_xml(path: str | PathLike) -> bytes:
     Raises
     ------
     NotAnFMUError
-        When the file is neither an XML file, a folder with one, nor a ZIP archive containing one.
+        When the file is neither an XML file, a folder with one, nor a ZIP archive containing one, or
+        when an archive entry would be unpacked outside the FMU's folder (names the entry).
     FileNotFoundError
         When the path does not exist.
     """
@@ -63,7 +97,12 @@ def read_model_description_xml(path: str | PathLike) -> bytes:
         return p.read_bytes()
     if not zipfile.is_zipfile(p):
         raise NotAnFMUError(f"{p}: not an FMU (an FMU is a ZIP archive with a modelDescription.xml)")
-    with zipfile.ZipFile(p) as zf:
+    try:
+        zf = zipfile.ZipFile(p)
+    except (zipfile.BadZipFile, OSError) as exc:
+        raise NotAnFMUError(f"{p}: not a readable ZIP archive ({exc})") from None
+    with zf:
+        _check_entries(p, zf)
         if "modelDescription.xml" not in zf.namelist():
             raise NotAnFMUError(f"{p}: ZIP archive without modelDescription.xml is not an FMU")
         return zf.read("modelDescription.xml")
@@ -151,13 +190,15 @@ def check_model_description(path: str | PathLike) -> list[str]:
     Raises
     ------
     NotAnFMUError
-        When ``path`` is not an FMU.
+        When ``path`` is not an FMU, has an archive entry outside its folder (absolute, drive letter,
+        ``..``) or an XML that is not an FMI model description (the message says its root element).
     """
     data = read_model_description_xml(path)
     try:
         root = ET.parse(io.BytesIO(data)).getroot()
     except ET.ParseError as exc:
         return [f"modelDescription.xml is not well-formed XML: {exc}"]
+    require_fmi_root(root, path)
     version = root.get("fmiVersion", "")
     if not (version.startswith("2.") or version.startswith("3.")):
         return [f"fmiVersion {version!r}: only FMI 2.0 and 3.0 are checked"]
@@ -312,7 +353,11 @@ def require_binary(path: str | PathLike) -> list[str]:
     import fmpy
 
     from .errors import PlatformError
-    root = ET.parse(io.BytesIO(read_model_description_xml(path))).getroot()
+    try:
+        root = ET.parse(io.BytesIO(read_model_description_xml(path))).getroot()
+    except ET.ParseError as exc:
+        raise NotAnFMUError(f"{path}: modelDescription.xml is not well-formed XML ({exc})") from None
+    require_fmi_root(root, path)
     fmi3 = root.get("fmiVersion", "").startswith("3")
     folder = fmpy.platform_tuple if fmi3 else fmpy.platform
     idents = [el.get("modelIdentifier", "") for el in root if el.tag in ("ModelExchange", "CoSimulation")]

@@ -11,8 +11,9 @@ Generated functions (all SX, dense outputs, inputs ``t, x, z, p, u``):
 ``<id>_breaks``  p -> event times [s] (``system.f_breaks``; non-finite rows mean no event)
 ``<id>_check``   p -> ok flags, 1 where a component constraint holds (``system.f_check``)
 ``<id>_show``    p -> the values the constraint messages quote (``system.f_show``)
+``<id>_ind``     event indicators (switching functions, :mod:`hydronet.fmu.events`)
 
-The last three are generated only when they have rows. ``hn_data.c`` also holds the parameter
+The last four are generated only when they have rows. ``hn_data.c`` also holds the parameter
 ranges (declaration bounds, ``positive``) and ``hn_constraint_text``, which writes the refusal
 message of a constraint (``owner.parameter: why``, the values in use filled in).
 """
@@ -31,6 +32,7 @@ import casadi as ca
 import numpy as np
 
 from .errors import UnsupportedFeatureError
+from .events import model_indicators
 from .model import ExportModel, _as_sx, parameter_range
 from .structure import model_symbols
 
@@ -111,6 +113,12 @@ def _functions(model: ExportModel) -> list[ca.Function]:
 
     fns.append(ca.Function(f"{ident}_dir", args + [dx, dz, du], [fwd(g), fwd(xdot), fwd(y)],
                            names + ["dx", "dz", "du"], ["dg", "dxdot", "dy"]))
+    ind = model_indicators(model, s)
+    if ind.numel() != model.n_indicators:   # the table and the code are derived from the same graph
+        raise UnsupportedFeatureError(f"{model.model_name}: {ind.numel()} event indicators, the variable table "
+                                      f"has {model.n_indicators}")
+    if ind.numel():
+        fns.append(ca.Function(f"{ident}_ind", args, [_dense(ind)], names, ["e"]))
     for attr, suffix, out in (("f_breaks", "breaks", "times"), ("f_check", "check", "ok"), ("f_show", "show", "shown")):
         f = _as_sx(model.system, attr)
         if f.numel_out(0):
@@ -192,6 +200,7 @@ def _data_files(model: ExportModel, fns: list[ca.Function], guid: str, fmi_versi
         f"#define HN_LOOP_NAMES {_c_string(loop_names or 'none')}",
         f"#define HN_NX {model.nx}", f"#define HN_NZ {model.nz}", f"#define HN_NP {model.np_}",
         f"#define HN_NU {model.nu}", f"#define HN_NY {model.ny}",
+        f"#define HN_NIND {model.n_indicators}", "#define HN_NIND_A ((HN_NIND) > 0 ? (HN_NIND) : 1)",
         f"#define HN_NBREAKS {model.nbreaks}", f"#define HN_NCHECK {model.nchecks}", f"#define HN_NSHOW {nshow}",
         "#define HN_NX_A ((HN_NX) > 0 ? (HN_NX) : 1)", "#define HN_NZ_A ((HN_NZ) > 0 ? (HN_NZ) : 1)",
         "#define HN_NP_A ((HN_NP) > 0 ? (HN_NP) : 1)", "#define HN_NU_A ((HN_NU) > 0 ? (HN_NU) : 1)",
@@ -199,7 +208,8 @@ def _data_files(model: ExportModel, fns: list[ca.Function], guid: str, fmi_versi
         "#define HN_NCHECK_A ((HN_NCHECK) > 0 ? (HN_NCHECK) : 1)", "#define HN_NSHOW_A ((HN_NSHOW) > 0 ? (HN_NSHOW) : 1)",
         f"#define HN_VR_X0 {model.block_start('x')}u", f"#define HN_VR_DER0 {model.block_start('der')}u",
         f"#define HN_VR_P0 {model.block_start('p')}u", f"#define HN_VR_U0 {model.block_start('u')}u",
-        f"#define HN_VR_Y0 {model.block_start('y')}u", f"#define HN_VR_END {model.block_start('end')}u",
+        f"#define HN_VR_Y0 {model.block_start('y')}u", f"#define HN_VR_E0 {model.block_start('e')}u",
+        f"#define HN_VR_END {model.block_start('end')}u",
         f"#define HN_VR_TIME_REF {model.block_start('end')}u",
         "#define HN_NAMES_A ((HN_VR_END) > 0 ? (HN_VR_END) : 1)",
         f"#define HN_SZ_ARG {sz['arg']}", f"#define HN_SZ_RES {sz['res']}",
@@ -208,7 +218,7 @@ def _data_files(model: ExportModel, fns: list[ca.Function], guid: str, fmi_versi
         f"#define HN_FUN_ALG {ident}_alg", f"#define HN_FUN_ALGJAC {ident}_algjac",
         f"#define HN_FUN_JAC {ident}_jac", f"#define HN_FUN_DIR {ident}_dir",
         f"#define HN_FUN_BREAKS {ident}_breaks", f"#define HN_FUN_CHECK {ident}_check",
-        f"#define HN_FUN_SHOW {ident}_show",
+        f"#define HN_FUN_SHOW {ident}_show", f"#define HN_FUN_IND {ident}_ind",
         "extern const double hn_x_start[HN_NX_A];", "extern const double hn_x_nominal[HN_NX_A];",
         "extern const double hn_z_guess[HN_NZ_A];", "extern const double hn_z_nominal[HN_NZ_A];",
         "extern const double hn_p_default[HN_NP_A];", "extern const double hn_u_default[HN_NU_A];",

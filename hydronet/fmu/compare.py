@@ -141,8 +141,26 @@ def _plot(path: Path, time: np.ndarray, native: dict[str, np.ndarray], fmu: dict
             ax.legend(fontsize=7)
     fig.supxlabel("time [s]", fontsize=9)
     fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
+    import os
+    import tempfile
+
+    from .errors import FMUFileError
+    if path.is_dir():
+        raise FMUFileError(f"cannot write the comparison plot to {path}: it is a folder; give a file name "
+                           f"such as {path / 'compare.png'}")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp_name = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=path.suffix or ".png", dir=path.parent)
+    except OSError as exc:
+        raise FMUFileError(f"cannot write the comparison plot to {path}: the folder is not writable "
+                           f"({exc.strerror or exc}); choose a writable folder") from None
+    os.close(fd)
+    try:
+        fig.savefig(tmp_name, dpi=110, format=(path.suffix.lstrip(".") or "png"))
+        os.replace(tmp_name, path)
+    except BaseException:
+        Path(tmp_name).unlink(missing_ok=True)
+        raise
     return path
 
 

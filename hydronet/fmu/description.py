@@ -116,7 +116,7 @@ def model_description_xml(model: ExportModel, deps: Dependencies, *, fmi_version
         "variableNamingConvention": model.naming,
     })
     if not fmi3:
-        root.set("numberOfEventIndicators", "0")
+        root.set("numberOfEventIndicators", str(model.n_indicators))
     common = {"modelIdentifier": model.identifier,
               ("providesDirectionalDerivatives" if fmi3 else "providesDirectionalDerivative"): "true",
               ("canGetAndSetFMUState" if fmi3 else "canGetAndSetFMUstate"): "true",
@@ -145,6 +145,8 @@ def model_description_xml(model: ExportModel, deps: Dependencies, *, fmi_version
     _unit_definitions(root, _units(exported))
     cats = ET.SubElement(root, "LogCategories")
     ET.SubElement(cats, "Category", name="logStatusError", description="errors: failed evaluations, wrong calls")
+    ET.SubElement(cats, "Category", name="logStatusWarning",
+                  description="warnings: a discontinuity crossed with a forced step, no event times")
     exp = {"startTime": "0.0", "tolerance": _fmt(rtol)}
     if stop_time is not None:
         exp["stopTime"] = _fmt(stop_time)
@@ -198,6 +200,9 @@ def model_description_xml(model: ExportModel, deps: Dependencies, *, fmi_version
             ET.SubElement(structure, "ContinuousStateDerivative", {"valueReference": str(r), **dep_attr(d)})
         for r, d in initial:
             ET.SubElement(structure, "InitialUnknown", {"valueReference": str(r), **dep_attr(d)})
+        for v in model.variables:
+            if v.role == "indicator":
+                ET.SubElement(structure, "EventIndicator", {"valueReference": str(v.vr)})
     else:
         for tag, items in (("Outputs", outputs), ("Derivatives", derivatives), ("InitialUnknowns", initial)):
             if items:

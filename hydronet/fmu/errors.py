@@ -4,7 +4,7 @@ from __future__ import annotations
 from ..errors import HydronetError
 
 __all__ = ["FMUError", "NotAnFMUError", "PlatformError", "VariableNameError", "UnsupportedFeatureError",
-           "BuildError"]
+           "BuildError", "FMUFileError"]
 
 
 class FMUError(HydronetError):
@@ -36,3 +36,11 @@ class BuildError(FMUError):
     def __init__(self, message: str, output: str = ""):
         super().__init__(message + (f"\n{output}" if output else ""))
         self.output = output
+
+
+class FMUFileError(FMUError, OSError):
+    """An FMU file cannot be written or read where asked (a folder in the way, no permission, a full
+    disk); the message names the path and the fix. Also an :class:`OSError`."""
+
+    def __str__(self) -> str:  # OSError would format (errno, strerror)
+        return str(self.args[0]) if self.args else ""

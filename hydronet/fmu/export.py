@@ -1,6 +1,8 @@
 """``export``: a compiled system (or a circuit) as a standalone C FMU (FMI 2.0 or 3.0)."""
 from __future__ import annotations
 
+import os
+import tempfile
 import time
 import zipfile
 from dataclasses import dataclass
@@ -9,6 +11,7 @@ from pathlib import Path
 from typing import Any, Sequence
 
 from .build import compile_shared_library, platform_folder
+from .errors import FMUFileError
 from .codegen import generate_sources
 from .description import build_description_xml, model_description_xml
 from .model import build_export_model, resolve_system
@@ -89,6 +92,9 @@ def export(system_or_circuit: Any, path: str | PathLike, *, fmi_version: str = "
         A model feature the exporter cannot carry, e.g. a co-simulated block (names the component).
     BuildError
         The C compiler failed.
+    FMUFileError
+        ``path`` is a folder, or its folder cannot be created or written (also an ``OSError``); nothing
+        is left behind.
     """
     t0 = time.perf_counter()
     if fmi_version not in ("2.0", "3.0"):
@@ -110,7 +116,6 @@ def export(system_or_circuit: Any, path: str | PathLike, *, fmi_version: str = "
                                 source_files=sources.compile_units, rtol=rtol, stop_time=stop_time,
                                 description=description)
     out = Path(path)
-    out.parent.mkdir(parents=True, exist_ok=True)
     binary_name = f"binaries/{platform_folder(fmi_version)}/{model.identifier}.so"
     entries: list[tuple[str, bytes]] = [("modelDescription.xml", xml.encode("utf-8"))]
     for name in sorted(sources.files):
@@ -119,15 +124,49 @@ def export(system_or_circuit: Any, path: str | PathLike, *, fmi_version: str = "
         entries.append(("sources/buildDescription.xml",
                         build_description_xml(model, sources.compile_units).encode("utf-8")))
     entries.append((binary_name, library.read_bytes()))
-    tmp = out.with_name(out.name + ".part")
-    with zipfile.ZipFile(tmp, "w", compression=zipfile.ZIP_DEFLATED) as zf:
-        for name, data in entries:
-            info = zipfile.ZipInfo(name, date_time=(2020, 1, 1, 0, 0, 0))
-            info.compress_type = zipfile.ZIP_DEFLATED
-            info.external_attr = (0o755 if name.endswith(".so") else 0o644) << 16
-            zf.writestr(info, data)
-    tmp.replace(out)
+    _write_zip_atomic(out, entries)
     _LAST["info"] = ExportInfo(path=out, identifier=model.identifier, guid=sources.guid, cached_binary=cached,
                                seconds_codegen=t1 - t0, seconds_compile=t2 - t1,
                                seconds_total=time.perf_counter() - t0, n_variables=len(model.variables))
     return out
+
+
+def _write_zip_atomic(out: Path, entries: list[tuple[str, bytes]]) -> None:
+    """Write the ZIP ``out`` atomically: a temporary file in the target folder, renamed on success and
+    removed on failure, so ``out`` is either the complete new FMU or untouched.
+
+    Raises
+    ------
+    FMUFileError
+        ``out`` is a folder, or the folder cannot be created or written.
+    """
+    if out.is_dir():
+        raise FMUFileError(f"cannot export to {out}: it is a folder; give a file name such as "
+                           f"{out / 'model.fmu'}")
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise FMUFileError(f"cannot export to {out}: the folder {out.parent} cannot be created "
+                           f"({exc.strerror or exc}); choose a writable folder") from None
+    try:
+        fd, tmp_name = tempfile.mkstemp(prefix=f".{out.name}.", suffix=".part", dir=out.parent)
+    except OSError as exc:
+        raise FMUFileError(f"cannot export to {out}: the folder {out.parent} is not writable "
+                           f"({exc.strerror or exc}); choose a writable folder or fix its permissions") from None
+    tmp = Path(tmp_name)
+    try:
+        with os.fdopen(fd, "wb") as handle, zipfile.ZipFile(handle, "w", compression=zipfile.ZIP_DEFLATED) as zf:
+            for name, data in entries:
+                info = zipfile.ZipInfo(name, date_time=(2020, 1, 1, 0, 0, 0))
+                info.compress_type = zipfile.ZIP_DEFLATED
+                info.external_attr = (0o755 if name.endswith(".so") else 0o644) << 16
+                zf.writestr(info, data)
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, out)
+    except OSError as exc:
+        tmp.unlink(missing_ok=True)
+        raise FMUFileError(f"cannot export to {out}: writing failed ({exc.strerror or exc}); check the free "
+                           "space and the permissions of the folder") from None
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise

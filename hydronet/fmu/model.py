@@ -37,9 +37,10 @@ class ScalarVariable:
     vr : int
         Value reference.
     role : str
-        ``"state"``, ``"derivative"``, ``"parameter"``, ``"input"``, ``"output"``, ``"local"`` or ``"time"``.
+        ``"state"``, ``"derivative"``, ``"parameter"``, ``"input"``, ``"output"``, ``"local"``,
+        ``"indicator"`` (an event indicator, see :mod:`hydronet.fmu.events`) or ``"time"``.
     index : int
-        Position in the C vector of its block (x, x, p, u, y).
+        Position in the C vector of its block (x, x, p, u, y, event indicators).
     causality, variability, initial : str or None
         FMI attributes.
     start : float or None
@@ -87,6 +88,9 @@ class ExportModel:
         Paths with causality output (states included).
     naming : str
         ``"structured"`` or ``"flat"`` (FMI variable naming convention).
+    n_indicators : int
+        Number of event indicators (switching functions of the model, :mod:`hydronet.fmu.events`);
+        exported as the locals ``_eventIndicator[k]`` (k from 1) after the ``y`` block.
 
     The time events are not stored: the FMU evaluates ``system.f_breaks`` at its current parameter
     values, so every parameter, breakpoint times included, stays tunable.
@@ -100,6 +104,7 @@ class ExportModel:
     y_rows: list[int]
     outputs: list[str]
     naming: str = "structured"
+    n_indicators: int = 0
 
     @property
     def nx(self) -> int:
@@ -136,10 +141,11 @@ class ExportModel:
         return {v.name: v for v in self.variables}
 
     def block_start(self, role: str) -> int:
-        """First value reference of a block: ``x``, ``der``, ``p``, ``u``, ``y``, ``end``."""
+        """First value reference of a block: ``x``, ``der``, ``p``, ``u``, ``y``, ``e`` (event indicators), ``end``."""
         nx, np_, nu = self.nx, self.np_, self.nu
+        e0 = 2 * nx + np_ + nu + self.ny
         return {"x": 0, "der": nx, "p": 2 * nx, "u": 2 * nx + np_, "y": 2 * nx + np_ + nu,
-                "end": 2 * nx + np_ + nu + self.ny}[role]
+                "e": e0, "end": e0 + self.n_indicators}[role]
 
 
 # ------------------------------------------------------------------------------------------------
@@ -304,14 +310,20 @@ def build_export_model(system: System, *, outputs: Sequence[str] | None = None, 
         variables.append(ScalarVariable(path, vr, role, i, role, "continuous", "calculated", None,
                                         units.get(path, ""), descr.get(path, "")))
         vr += 1
+    name = model_name or system.name
+    model = ExportModel(system=system, model_name=name, identifier=model_identifier(name), variables=variables,
+                        y_paths=y_paths, y_rows=y_rows, outputs=[p for p in states + y_paths if p in chosen_set])
+    from .events import model_indicators
+    model.n_indicators = int(model_indicators(model).numel())
+    for k in range(model.n_indicators):
+        variables.append(ScalarVariable(f"_eventIndicator[{k + 1}]", vr, "indicator", k, "local", "continuous",
+                                        "calculated", None, "", "switching function of the model (event indicator)"))
+        vr += 1
     variables.append(ScalarVariable("time", vr, "time", 0, "independent", "continuous", None, None, "s",
                                     "simulation time"))
-    naming = "structured" if all(_STRUCTURED_NAME.match(v.name) for v in variables
-                                 if v.role != "derivative") else "flat"
-    name = model_name or system.name
-    return ExportModel(system=system, model_name=name, identifier=model_identifier(name), variables=variables,
-                       y_paths=y_paths, y_rows=y_rows, outputs=[p for p in states + y_paths if p in chosen_set],
-                       naming=naming)
+    model.naming = "structured" if all(_STRUCTURED_NAME.match(v.name) for v in variables
+                                       if v.role != "derivative") else "flat"
+    return model
 
 
 def parameter_range(system: System, path: str) -> tuple[float | None, float | None]:

@@ -510,12 +510,13 @@ fmi2Status fmi2GetDerivatives(fmi2Component comp, fmi2Real derivatives[], size_t
 fmi2Status fmi2GetEventIndicators(fmi2Component comp, fmi2Real eventIndicators[], size_t ni) {
     HN_CHECK(M_INIT | M_EVENT | M_CONT | M_TERMINATED | M_ERROR, "fmi2GetEventIndicators");
     HN_CHECK_ME("fmi2GetEventIndicators");
-    (void)eventIndicators;
-    if (ni != 0) {
-        hn_logf(c->m, HN_LOG_ERROR, "logStatusError", "fmi2GetEventIndicators: the model has no event indicators");
+    if (ni != HN_NIND) {
+        hn_logf(c->m, HN_LOG_ERROR, "logStatusError", "fmi2GetEventIndicators: ni = %u, the model has %d event indicators",
+                (unsigned)ni, HN_NIND);
         return fmi2Error;
     }
-    return fmi2OK;
+    if (ni == 0) { (void)eventIndicators; return fmi2OK; }
+    return hn_event_indicators(c->m, eventIndicators) ? fmi2Error : fmi2OK;
 }
 
 fmi2Status fmi2GetContinuousStates(fmi2Component comp, fmi2Real x[], size_t nx) {

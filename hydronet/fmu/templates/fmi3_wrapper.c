@@ -590,9 +590,9 @@ fmi3Status fmi3GetContinuousStateDerivatives(fmi3Instance instance, fmi3Float64 
 
 fmi3Status fmi3GetEventIndicators(fmi3Instance instance, fmi3Float64 eventIndicators[], size_t nEventIndicators) {
     HN_CHECK(M_INIT | M_EVENT | M_CONT | M_TERMINATED | M_ERROR, "fmi3GetEventIndicators");
-    (void)eventIndicators;
-    HN_REQUIRE(nEventIndicators == 0, "fmi3GetEventIndicators", "the model has no event indicators");
-    return fmi3OK;
+    HN_REQUIRE(nEventIndicators == HN_NIND, "fmi3GetEventIndicators", "nEventIndicators differs from the model's number");
+    if (nEventIndicators == 0) { (void)eventIndicators; return fmi3OK; }
+    return hn_event_indicators(c->m, eventIndicators) ? fmi3Error : fmi3OK;
 }
 
 fmi3Status fmi3GetContinuousStates(fmi3Instance instance, fmi3Float64 continuousStates[], size_t nContinuousStates) {
@@ -613,7 +613,7 @@ fmi3Status fmi3GetNominalsOfContinuousStates(fmi3Instance instance, fmi3Float64 
 
 fmi3Status fmi3GetNumberOfEventIndicators(fmi3Instance instance, size_t* nEventIndicators) {
     HN_CHECK(M_ANY, "fmi3GetNumberOfEventIndicators");
-    *nEventIndicators = 0;
+    *nEventIndicators = HN_NIND;
     return fmi3OK;
 }
 

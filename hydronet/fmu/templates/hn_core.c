@@ -11,6 +11,18 @@
 #define HN_NEWTON_MAXIT 50
 #define HN_NEWTON_TOL 1e-10
 #define HN_MAX_SUBSTEPS 10000000L
+/* smallest step the error test may ask for, relative to max(|t|, 1) [-]: a step of this size
+ * that still fails the test is accepted with a warning (a discontinuity no indicator announces) */
+#define HN_HFLOOR 1e-11
+/* consecutive steps accepted that way before the integrator gives up (chattering) */
+#define HN_MAX_FORCED 2000
+/* event location: bracket width relative to max(|t|, 1) [-], and iterations */
+#define HN_EVENT_TOL 1e-13
+#define HN_EVENT_MAXIT 80
+/* a located crossing is stepped over once it is this many HN_HFLOOR steps away; farther ones are
+ * approached by halves (a step whose stages reach across the surface is polluted by h times the jump
+ * of the right-hand side, so the step over it must be short) */
+#define HN_EVENT_NEAR 16.0
 
 typedef int (*hn_cfun)(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 
@@ -55,7 +67,7 @@ void hn_reset(hn_model* m) {
     for (i = 0; i < HN_NP; i++) m->s.p[i] = hn_p_default[i];
     for (i = 0; i < HN_NU; i++) m->s.u[i] = hn_u_default[i];
     m->s.rtol = HN_DEFAULT_RTOL;
-    m->n_steps = m->n_rejected = m->n_newton_fail = 0;
+    m->n_steps = m->n_rejected = m->n_newton_fail = m->n_events = m->n_forced = 0;
     hn_params_changed(m);
 }
 
@@ -78,7 +90,8 @@ int hn_vr_kind(unsigned int vr, int* index) {
     if (vr < HN_VR_P0) { *index = (int)(vr - HN_VR_DER0); return HN_VR_DER; }
     if (vr < HN_VR_U0) { *index = (int)(vr - HN_VR_P0); return HN_VR_PARAM; }
     if (vr < HN_VR_Y0) { *index = (int)(vr - HN_VR_U0); return HN_VR_INPUT; }
-    if (vr < HN_VR_END) { *index = (int)(vr - HN_VR_Y0); return HN_VR_OUTPUT; }
+    if (vr < HN_VR_E0) { *index = (int)(vr - HN_VR_Y0); return HN_VR_OUTPUT; }
+    if (vr < HN_VR_END) { *index = (int)(vr - HN_VR_E0); return HN_VR_INDICATOR; }
     if (vr == HN_VR_TIME_REF) { *index = 0; return HN_VR_TIME; }
     *index = -1;
     return HN_VR_INVALID;
@@ -283,6 +296,12 @@ int hn_get_real(hn_model* m, unsigned int vr, double* value) {
     case HN_VR_INPUT: *value = m->s.u[i]; return 0;
     case HN_VR_OUTPUT: if (hn_outputs(m)) return -1; *value = m->y[i]; return 0;
     case HN_VR_TIME: *value = m->s.t; return 0;
+    case HN_VR_INDICATOR: {
+        double e[HN_NIND_A];
+        if (hn_event_indicators(m, e)) return -1;
+        *value = e[i];
+        return 0;
+    }
     default: return -2;
     }
 }
@@ -295,9 +314,33 @@ int hn_set_real(hn_model* m, unsigned int vr, double value) {
     case HN_VR_INPUT: if (m->s.u[i] != value) { m->s.u[i] = value; hn_invalidate(m); } return 0;
     case HN_VR_DER:
     case HN_VR_OUTPUT:
+    case HN_VR_INDICATOR:
     case HN_VR_TIME: return -3; /* calculated, cannot be set */
     default: return -2;
     }
+}
+
+/* ------------------------------------------------------------------------------------------ */
+/* event indicators: the switching functions e(t, x, z, p, u) of the model                     */
+
+/* e at the current point (z solved); 0 on success */
+int hn_event_indicators(hn_model* m, double* e) {
+#if HN_NIND > 0
+    double* out[1];
+    if (hn_solve_z(m)) {
+        hn_logf(m, HN_LOG_ERROR, "logStatusError",
+                "algebraic loop (%s) did not converge at t = %g", HN_LOOP_NAMES, m->s.t);
+        return -1;
+    }
+    out[0] = e;
+    if (hn_call(m, HN_FUN_IND, m->s.z, out, 1) || !hn_all_finite(HN_NIND, e)) {
+        hn_logf(m, HN_LOG_ERROR, "logStatusError", "event indicators are not finite at t = %g", m->s.t);
+        return -1;
+    }
+#else
+    (void)m; (void)e;
+#endif
+    return 0;
 }
 
 /* ------------------------------------------------------------------------------------------ */
@@ -500,6 +543,115 @@ static double hn_wnorm(hn_model* m, const double* v, const double* x1, const dou
     return HN_NX > 0 ? sqrt(s / HN_NX) : 0.0;
 }
 
+/* one Rodas3 step of size h from (t, xbase), with f0 = f(t, xbase) and J at that point: the
+ * solution into xnew, the local error estimate into err and its weighted norm into *errn;
+ * 0 on success, -1 when an evaluation or the linear solve failed */
+static int hn_ros_step(hn_model* m, double t, double h, double* errn) {
+    const int n = HN_NX;
+    const double gam = hn_ros_gamma[0];
+    int i, j, st;
+    for (i = 0; i < HN_NZ; i++) m->s.z[i] = m->zbase[i];   /* Newton starts of the stages */
+    /* iteration matrix M = I/(h gamma) - J */
+    for (j = 0; j < n; j++) {
+        for (i = 0; i < n; i++) m->M[i + n * j] = -m->J[i + n * j];
+        m->M[j + n * j] += 1.0 / (h * gam);
+    }
+    if (hn_lu(n, m->M, m->pivx)) return -1;
+    for (st = 0; st < 4; st++) {
+        double* Ks = m->K[st];
+        if (st == 0) {
+            for (i = 0; i < n; i++) Ks[i] = m->f0[i];
+        } else {
+            int k0 = st * (st - 1) / 2;
+            for (i = 0; i < n; i++) {
+                double xi = m->xbase[i];
+                for (j = 0; j < st; j++) xi += hn_ros_a[k0 + j] * m->K[j][i];
+                m->xnew[i] = xi;
+            }
+            if (hn_rhs_at(m, t + hn_ros_alpha[st] * h, m->xnew, Ks)) return -1;
+            for (i = 0; i < n; i++) {
+                double v = Ks[i];
+                for (j = 0; j < st; j++) v += hn_ros_c[k0 + j] / h * m->K[j][i];
+                Ks[i] = v;
+            }
+        }
+        if (hn_ros_gamma[st] != 0.0) {
+            for (i = 0; i < n; i++) Ks[i] += h * hn_ros_gamma[st] * m->J[i + n * n];
+        }
+        hn_lu_solve(n, m->M, m->pivx, Ks);
+        if (!hn_all_finite(n, Ks)) return -1;
+    }
+    for (i = 0; i < n; i++) {
+        double xi = m->xbase[i];
+        for (j = 0; j < 4; j++) xi += hn_ros_m[j] * m->K[j][i];
+        m->xnew[i] = xi;
+        m->err[i] = m->K[3][i];
+    }
+    *errn = hn_wnorm(m, m->err, m->xbase, m->xnew);
+    return isfinite(*errn) ? 0 : -1;
+}
+
+#if HN_NIND > 0
+/* event indicators at (t, x), z solved there; 0 on success */
+static int hn_ind_at(hn_model* m, double t, const double* x, double* e) {
+    double* out[1];
+    int i;
+    m->s.t = t;
+    for (i = 0; i < HN_NX; i++) m->s.x[i] = x[i];
+    hn_invalidate(m);
+    if (hn_solve_z(m)) return -1;
+    out[0] = e;
+    if (hn_call(m, HN_FUN_IND, m->s.z, out, 1)) return -1;
+    return hn_all_finite(HN_NIND, e) ? 0 : -1;
+}
+
+/* 1 when an indicator that is non-zero in a has the opposite sign or is zero in b */
+static int hn_crossed(const double* a, const double* b) {
+    int i;
+    for (i = 0; i < HN_NIND; i++) {
+        if ((a[i] > 0.0 && b[i] <= 0.0) || (a[i] < 0.0 && b[i] >= 0.0)) return 1;
+    }
+    return 0;
+}
+
+/* The step of size hR from (t, xbase) crosses a switching surface (indicators m->eR against m->e0).
+ * Shrink the bracket [hL, hR] around the first crossing by a safeguarded secant (every third try a
+ * bisection) on Rodas3 steps from xbase to the width max(tol, rel * hL), and return the step size
+ * just past the surface. */
+static double hn_locate(hn_model* m, double t, double hR, double rel) {
+    double hL = 0.0, errn;
+    const double tol = HN_EVENT_TOL * (fabs(t) > 1.0 ? fabs(t) : 1.0);
+    int it, i;
+    for (i = 0; i < HN_NIND; i++) m->eL[i] = m->e0[i];
+    for (it = 0; it < HN_EVENT_MAXIT && hR - hL > tol && hR - hL > rel * hL; it++) {
+        double theta = 1.0, hT;
+        for (i = 0; i < HN_NIND; i++) {
+            double a = m->eL[i], b = m->eR[i];
+            if (((a > 0.0 && b <= 0.0) || (a < 0.0 && b >= 0.0)) && a != b) {
+                double th = a / (a - b);
+                if (th < theta) theta = th;
+            }
+        }
+        if (it % 3 == 2 || !(theta > 0.0 && theta < 1.0)) theta = 0.5;
+        if (theta < 0.02) theta = 0.02;
+        if (theta > 0.98) theta = 0.98;
+        hT = hL + theta * (hR - hL);
+        if (hn_ros_step(m, t, hT, &errn) || hn_ind_at(m, t + hT, m->xnew, m->e1)) {
+            hR = hT;   /* cannot evaluate there: keep the part before it */
+            continue;
+        }
+        if (hn_crossed(m->e0, m->e1)) {
+            hR = hT;
+            for (i = 0; i < HN_NIND; i++) m->eR[i] = m->e1[i];
+        } else {
+            hL = hT;
+            for (i = 0; i < HN_NIND; i++) m->eL[i] = m->e1[i];
+        }
+    }
+    return hR;
+}
+#endif
+
 int hn_integrate(hn_model* m, double t_end) {
 #if HN_NX == 0
     m->s.t = t_end;
@@ -507,10 +659,9 @@ int hn_integrate(hn_model* m, double t_end) {
     return 0;
 #else
     const int n = HN_NX;
-    const double gam = hn_ros_gamma[0];
     double t = m->s.t;
     double h = m->s.h_prev;
-    int jac_ok = 0, i, j, st;
+    int jac_ok = 0, e0_ok = 0, i, forced_run = 0, warned = 0;
     long nsub = 0;
     double hmin;
 
@@ -527,64 +678,52 @@ int hn_integrate(hn_model* m, double t_end) {
         if (h > t_end - t) h = t_end - t;
     }
     while (t < t_end) {
-        double hstep, t_stop = t_end, bp = hn_next_breakpoint(m, t), errn, fac;
-        int failed = 0;
+        double hstep, t_stop = t_end, bp = hn_next_breakpoint(m, t), errn = 0.0, fac, hfloor;
+        int failed = 0, forced = 0, located = 0;
         if (bp < t_stop) t_stop = bp;
         hmin = 1e-14 * (fabs(t) > 1.0 ? fabs(t) : 1.0);
+        hfloor = HN_HFLOOR * (fabs(t) > 1.0 ? fabs(t) : 1.0);
         hstep = h;
         if (t + hstep >= t_stop || t + 1.05 * hstep >= t_stop) hstep = t_stop - t;
         if (++nsub > HN_MAX_SUBSTEPS) {
             hn_logf(m, HN_LOG_ERROR, "logStatusError", "too many integrator steps before t = %g", t_end);
-            return -1;
+            goto fail;
         }
         if (!jac_ok) {
             /* Jacobian at (t, xbase): m->s holds that point after hn_rhs_at */
             if (hn_jacobian(m)) {
                 hn_logf(m, HN_LOG_ERROR, "logStatusError", "Jacobian failed at t = %g", t);
-                return -1;
+                goto fail;
             }
             jac_ok = 1;
         }
-        /* iteration matrix M = I/(h gamma) - J */
-        for (j = 0; j < n; j++) {
-            for (i = 0; i < n; i++) m->M[i + n * j] = -m->J[i + n * j];
-            m->M[j + n * j] += 1.0 / (hstep * gam);
-        }
-        if (hn_lu(n, m->M, m->pivx)) failed = 1;
-        for (st = 0; st < 4 && !failed; st++) {
-            double* Ks = m->K[st];
-            if (st == 0) {
-                for (i = 0; i < n; i++) Ks[i] = m->f0[i];
-            } else {
-                int k0 = st * (st - 1) / 2;
-                for (i = 0; i < n; i++) {
-                    double xi = m->xbase[i];
-                    for (j = 0; j < st; j++) xi += hn_ros_a[k0 + j] * m->K[j][i];
-                    m->xnew[i] = xi;
+        if (hn_ros_step(m, t, hstep, &errn)) failed = 1;
+#if HN_NIND > 0
+        /* a rejected step across a switching surface: end it just past the surface */
+        if (!failed && errn > 1.0) {
+            if (!e0_ok) {
+                if (hn_ind_at(m, t, m->xbase, m->e0) == 0) e0_ok = 1;
+            }
+            if (e0_ok && hn_ind_at(m, t + hstep, m->xnew, m->eR) == 0 && hn_crossed(m->e0, m->eR)) {
+                double hev = hn_locate(m, t, hstep, 0.1);
+                if (hev <= HN_EVENT_NEAR * hfloor) {
+                    /* close: step just past the surface. The jump of the right-hand side over this
+                     * short step is below the tolerance in the states' scale, though the error norm
+                     * can overweight it (a state crossing zero there has the weight rtol * nominal). */
+                    hev = hn_locate(m, t, hev, 0.0);
+                    hstep = hev;
+                    if (hn_ros_step(m, t, hev, &errn)) failed = 1;
+                    else located = 1;
+                } else if (hev < hstep) {
+                    /* far: a step to half way, accepted or rejected by the error test as any other */
+                    hstep = 0.5 * hev;
+                    if (hn_ros_step(m, t, hstep, &errn)) failed = 1;
                 }
-                if (hn_rhs_at(m, t + hn_ros_alpha[st] * hstep, m->xnew, Ks)) { failed = 1; break; }
-                for (i = 0; i < n; i++) {
-                    double v = Ks[i];
-                    for (j = 0; j < st; j++) v += hn_ros_c[k0 + j] / hstep * m->K[j][i];
-                    Ks[i] = v;
-                }
             }
-            if (hn_ros_gamma[st] != 0.0) {
-                for (i = 0; i < n; i++) Ks[i] += hstep * hn_ros_gamma[st] * m->J[i + n * n];
-            }
-            hn_lu_solve(n, m->M, m->pivx, Ks);
-            if (!hn_all_finite(n, Ks)) failed = 1;
         }
-        if (!failed) {
-            for (i = 0; i < n; i++) {
-                double xi = m->xbase[i];
-                for (j = 0; j < 4; j++) xi += hn_ros_m[j] * m->K[j][i];
-                m->xnew[i] = xi;
-                m->err[i] = m->K[3][i];
-            }
-            errn = hn_wnorm(m, m->err, m->xbase, m->xnew);
-            if (!isfinite(errn)) failed = 1;
-        }
+#else
+        (void)e0_ok; (void)located;
+#endif
         if (failed) {
             m->n_rejected++;
             h = 0.25 * hstep;
@@ -599,8 +738,27 @@ int hn_integrate(hn_model* m, double t_end) {
         fac = errn > 0.0 ? 0.9 * pow(errn, -1.0 / 3.0) : 5.0;
         if (fac > 5.0) fac = 5.0;
         if (fac < 0.2) fac = 0.2;
-        if (errn <= 1.0) {
+        if (errn > 1.0 && hstep <= hfloor * 1.000001 && !located) {
+            /* the error test asks for steps below the floor: a discontinuity no indicator announces */
+            forced = 1;
+            m->n_forced++;
+            if (++forced_run > HN_MAX_FORCED) {
+                hn_logf(m, HN_LOG_ERROR, "logStatusError",
+                        "step size too small at t = %.17g: %d steps of %.3g s in a row failed the error test "
+                        "(a right-hand side that switches back and forth, chattering)", t, HN_MAX_FORCED, hstep);
+                goto fail;
+            }
+            if (!warned) {
+                hn_logf(m, HN_LOG_WARNING, "logStatusWarning",
+                        "t = %.17g: a discontinuity of the right-hand side that no event indicator announces; "
+                        "a step of %.3g s is accepted with an error %.3g times the tolerance", t, hstep, errn);
+                warned = 1;
+            }
+        }
+        if (errn <= 1.0 || forced || located) {
             /* accept; m->s.z holds the stage-4 z, a good start for the new point */
+            double h_old = h;
+            if (!forced) forced_run = 0;
             t = (hstep == t_stop - t) ? t_stop : t + hstep;
             for (i = 0; i < n; i++) m->xbase[i] = m->xnew[i];
             if (hn_rhs_at(m, t, m->xbase, m->f0)) {
@@ -610,22 +768,26 @@ int hn_integrate(hn_model* m, double t_end) {
             for (i = 0; i < HN_NZ; i++) m->zbase[i] = m->s.z[i];
             m->n_steps++;
             jac_ok = 0;
-            /* a step clipped at t_stop does not shrink the proposal unless its error says so */
-            if (hstep < h) {
+            e0_ok = 0;
+            if (located) {
+                /* past the surface: go on with a short step; the error test lets it grow */
+                m->n_events++;
+                h = hstep > 1e-3 * h_old ? hstep : 1e-3 * h_old;
+            } else if (forced) {
+                h = hfloor * 4.0;
+            } else if (hstep < h) {
+                /* a step clipped at t_stop does not shrink the proposal unless its error says so */
                 double hn = hstep * fac;
                 h = fac >= 1.0 ? (hn > h ? (hn < 5.0 * h ? hn : 5.0 * h) : h) : hn;
             } else {
                 h = hstep * fac;
             }
-            if (t == bp && h > hstep) h = hstep;
+            if (t == bp && h > hstep && !located) h = hstep;
         } else {
             m->n_rejected++;
             h = hstep * fac;
+            if (h < hfloor) h = hfloor;
             for (i = 0; i < HN_NZ; i++) m->s.z[i] = m->zbase[i];
-            if (h < hmin) {
-                hn_logf(m, HN_LOG_ERROR, "logStatusError", "step size too small at t = %.17g", t);
-                goto fail;
-            }
         }
     }
     m->s.t = t_end;

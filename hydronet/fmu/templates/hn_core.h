@@ -6,6 +6,14 @@
  * L-stable Rosenbrock method (Rodas3, order 3 with an order-2 error estimate) that uses
  * the exact Jacobian of the reduced ODE.
  *
+ * Discontinuities: the switching functions of the model (the arguments of its comparisons,
+ * hydronet.fmu.events) are the event indicators of Model Exchange (hn_event_indicators). The
+ * Co-Simulation integrator locates their zero crossings when the error test rejects a step across
+ * one (a safeguarded secant/bisection on the step size) and ends the step just past the switching
+ * surface; the next step starts on the new side. A discontinuity that no indicator announces is
+ * crossed by accepting a step of the minimum size (HN_HFLOOR relative to t) with a warning instead
+ * of aborting with "step size too small".
+ *
  * Parameters stay tunable: the time events are the generated function breaks(p), evaluated
  * again whenever a parameter changes, and a parameter value is refused when it is outside its
  * declared range (hn_param_violation) or breaks a component constraint check(p)
@@ -24,7 +32,8 @@ extern "C" {
 #endif
 
 /* kinds of value references */
-enum { HN_VR_INVALID = 0, HN_VR_STATE, HN_VR_DER, HN_VR_PARAM, HN_VR_INPUT, HN_VR_OUTPUT, HN_VR_TIME };
+enum { HN_VR_INVALID = 0, HN_VR_STATE, HN_VR_DER, HN_VR_PARAM, HN_VR_INPUT, HN_VR_OUTPUT, HN_VR_TIME,
+       HN_VR_INDICATOR };
 
 /* log levels (mapped onto the FMI status of the wrapper) */
 enum { HN_LOG_OK = 0, HN_LOG_WARNING = 1, HN_LOG_ERROR = 3 };
@@ -67,12 +76,14 @@ typedef struct {
     int pivx[HN_NX_A];
     double K[4][HN_NX_A];
     double xbase[HN_NX_A], zbase[HN_NZ_A], xnew[HN_NX_A], f0[HN_NX_A], err[HN_NX_A];
+    /* event indicators: at the step start (e0), at trial points (e1, eL, eR) */
+    double e0[HN_NIND_A], e1[HN_NIND_A], eL[HN_NIND_A], eR[HN_NIND_A];
     /* time events for the current parameters: sorted, distinct, finite; valid while bp_ok */
     double bp[HN_NBREAKS_A];
     int nbp, bp_ok;
     double ok[HN_NCHECK_A], shown[HN_NSHOW_A];
     /* statistics */
-    long n_steps, n_rejected, n_newton_fail;
+    long n_steps, n_rejected, n_newton_fail, n_events, n_forced;
     /* environment */
     hn_log_fn log;
     void* log_env;
@@ -94,6 +105,7 @@ int hn_derivatives(hn_model* m);
 int hn_outputs(hn_model* m);
 int hn_get_real(hn_model* m, unsigned int vr, double* value);
 int hn_set_real(hn_model* m, unsigned int vr, double value);
+int hn_event_indicators(hn_model* m, double* e);
 int hn_directional(hn_model* m, const double* dx, const double* du, double* dxdot, double* dy);
 int hn_integrate(hn_model* m, double t_end);
 double hn_next_breakpoint(hn_model* m, double t);
