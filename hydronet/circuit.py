@@ -79,8 +79,12 @@ class Circuit:
             if p.kind.name != first.kind.name:
                 raise ConnectionError_(f"circuit {self.name}: cannot connect {first.kind.name} port "
                                        f"{self._port_label(first)} to {p.kind.name} port {self._port_label(p)}")
-        if len({id(p) for p in ports}) != len(ports):
-            raise ConnectionError_(f"circuit {self.name}: a port appears twice in one connect()")
+        seen: set[int] = set()
+        for p in ports:
+            if id(p) in seen:
+                raise ConnectionError_(f"circuit {self.name}: port {self._port_label(p)} appears twice in one "
+                                       "connect(); a port connects to other ports, not to itself")
+            seen.add(id(p))
         self.connections.append(tuple(ports))
 
     def expose(self, name: str, port: Port) -> Port:

@@ -1,6 +1,8 @@
 """Command line: ``hydronet list | report | simulate | steady ...`` on registered circuits.
 
-Every failure exits non-zero with one line naming what is wrong.
+Every failure of the user's making (a hydronet error, a bad value, an unknown path, a file that
+cannot be read or written) exits with status 2 and one line ``hydronet CMD: error: MESSAGE`` on
+stderr, no traceback; argparse's own usage errors also exit with 2.
 """
 from __future__ import annotations
 
@@ -8,6 +10,8 @@ import argparse
 import sys
 from pathlib import Path
 from typing import Any, Callable, Sequence
+
+from .errors import ParameterError
 
 __all__ = ["main"]
 
@@ -108,9 +112,12 @@ def _simulate(args: argparse.Namespace) -> int:
     circuit, system = _system(args)
     meta = circuit.metadata
     t_end = args.t_end if args.t_end is not None else meta.get("t_end", 1.0)
+    n_points = args.n_points if args.n_points is not None else meta.get("n_points", 501)
+    if n_points < 2:
+        raise ParameterError(f"--n-points must be >= 2 (the output grid includes both ends), got {n_points}")
     res = hn.simulate(system, t_end, solver=args.solver or meta.get("solver", "cvodes"),
                       rtol=args.rtol, atol=args.atol, params=_assignments(args.set, "--set"),
-                      start=_assignments(args.start, "--start"), n_points=args.n_points or meta.get("n_points", 501),
+                      start=_assignments(args.start, "--start"), n_points=n_points,
                       init=args.init, progress=True)
     paths = args.output or meta.get("csv") or system.states
     if args.csv:
@@ -186,10 +193,24 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     try:
         return _COMMANDS[args.command](args)
-    except (HydronetError, ValueError, KeyError, FileNotFoundError) as exc:
-        msg = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        print(f"hydronet {args.command}: error: {msg.strip(chr(34) + chr(39))}", file=sys.stderr)
+    except (HydronetError, ValueError, KeyError, OSError) as exc:
+        print(f"hydronet {args.command}: error: {error_line(exc)}", file=sys.stderr)
         return 2
+
+
+def error_line(exc: BaseException) -> str:
+    """One line describing ``exc`` for the command line (the first line of its message; for a
+    plain OS error its reason and file name, without the errno)."""
+    from .errors import HydronetError
+    if isinstance(exc, OSError) and not isinstance(exc, HydronetError) and exc.strerror:
+        text = f"{exc.strerror}: {exc.filename}" if exc.filename else exc.strerror
+    else:
+        text = str(exc).strip()
+    if isinstance(exc, KeyError) and not isinstance(exc, HydronetError) and len(text) > 1 \
+            and text[0] == text[-1] and text[0] in "'\"":
+        text = text[1:-1]              # KeyError quotes its message
+    text = text.splitlines()[0].strip() if text else ""
+    return text or type(exc).__name__
 
 
 def _load_extensions() -> None:

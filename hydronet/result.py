@@ -6,6 +6,7 @@ from typing import Any
 
 import numpy as np
 
+from .errors import FileError, UnknownPathError
 from .util import suggest
 
 __all__ = ["Result"]
@@ -71,10 +72,16 @@ class Result:
                 f"<Result {self.name}: empty>")
 
     def __getitem__(self, path: str) -> np.ndarray:
+        """Trajectory of ``path``; an unknown path raises :class:`~hydronet.errors.UnknownPathError`
+        (a ``KeyError``) with close names suggested."""
         try:
             col = self._index[path]
-        except KeyError:
-            raise KeyError(f"result of {self.name}: no variable '{path}'{suggest(path, self.paths)}") from None
+        except (KeyError, TypeError):
+            if not isinstance(path, str):
+                raise UnknownPathError(f"result of {self.name}: paths are dotted strings such as "
+                                       f"'{self.paths[0] if self.paths else 'vol.port.p'}', got {path!r}") from None
+            raise UnknownPathError(f"result of {self.name}: no variable '{path}'"
+                                   f"{suggest(path, self.paths)}") from None
         if self._values is None:
             direct = self._source.state_column(path)
             if direct is not None:
@@ -109,7 +116,14 @@ class Result:
         header = ["time [s]"] + [f"{p} [{self.units.get(p, '')}]" for p in cols]
         data = np.column_stack([self.t] + [self[p] for p in cols])
         path = Path(path)
-        np.savetxt(path, data, delimiter=",", header=",".join(header), comments="", fmt="%.10g")
+        if path.is_dir():
+            raise FileError(f"result of {self.name}: cannot write the CSV to {path}: it is a directory; give a "
+                            "file name such as results.csv")
+        try:
+            np.savetxt(path, data, delimiter=",", header=",".join(header), comments="", fmt="%.10g")
+        except OSError as exc:
+            raise FileError(f"result of {self.name}: cannot write the CSV to {path}: "
+                            f"{exc.strerror or exc}") from exc
         return path
 
     def plot(self, *paths: str, ax: Any = None, file: str | Path | None = None, scale: dict | None = None):
@@ -128,6 +142,9 @@ class Result:
         """
         import matplotlib
         if file is not None:
+            if Path(file).is_dir():
+                raise FileError(f"result of {self.name}: cannot save the plot to {file}: it is a directory; give a "
+                                "file name such as plot.png")
             matplotlib.use("Agg")
         import matplotlib.pyplot as plt
         paths = paths or tuple(self.states)
@@ -153,5 +170,9 @@ class Result:
         fig.suptitle(self.name)
         fig.tight_layout()
         if file is not None:
-            fig.savefig(file, dpi=120)
+            try:
+                fig.savefig(file, dpi=120)
+            except OSError as exc:
+                raise FileError(f"result of {self.name}: cannot save the plot to {file}: "
+                                f"{exc.strerror or exc}") from exc
         return fig

@@ -18,9 +18,11 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from ..errors import ParameterError, UnknownPathError
 from ..solvers.initialization import OperatingPoint, steady_state
 from ..solvers.simulate import simulate
-from .linearize import LinearModel, linearize
+from ..util import suggest
+from .linearize import LinearModel, check_paths, linearize
 
 __all__ = ["Bode", "bode", "ForcedResponse", "forced_response", "fit_harmonic", "compare_responses"]
 
@@ -113,11 +115,41 @@ def bode(model: LinearModel | Any, input: str, output: str, freqs: Sequence[floa
         Operating point / parameter overrides when ``model`` is a system.
     input_values : dict, optional
         Values of the external inputs at the operating point (by path), when ``op`` is not given.
+
+    Raises
+    ------
+    ParameterError
+        A frequency that is not a finite number > 0 (a Bode plot is logarithmic in frequency;
+        the static gain is ``model.frequency_response([f_small], ...)``).
+    UnknownPathError
+        ``input`` or ``output`` is not a path of the model (close names suggested).
     """
-    if not isinstance(model, LinearModel):
+    f = check_frequencies(freqs, "bode")
+    if isinstance(model, LinearModel):
+        for path, names, what in ((input, model.inputs, "input"), (output, model.outputs, "output")):
+            if path not in names:
+                raise UnknownPathError(f"bode: {what} '{path}' is not one of the linear model's {what}s: "
+                                       f"{', '.join(names) or 'none'}{suggest(str(path), names)}")
+    else:
+        check_paths(model, [input], [output], "bode")
         model = linearize(model, op, params=params, inputs=[input], outputs=[output], input_values=input_values)
-    f = np.asarray(freqs, dtype=float).ravel()
     return Bode(f, model.frequency_response(f, input, output), input, output)
+
+
+def check_frequencies(freqs: Sequence[float] | np.ndarray, what: str) -> np.ndarray:
+    """``freqs`` as a 1-D float array [Hz]; refuse (ParameterError) an empty set or a value that
+    is not a finite number > 0, naming the first bad one."""
+    try:
+        f = np.asarray(freqs, dtype=float).ravel()
+    except (TypeError, ValueError):
+        raise ParameterError(f"{what}: frequencies must be numbers [Hz], got {freqs!r}") from None
+    if f.size == 0:
+        raise ParameterError(f"{what}: no frequencies given")
+    bad = np.flatnonzero(~(np.isfinite(f) & (f > 0)))
+    if bad.size:
+        raise ParameterError(f"{what}: frequencies must be finite and > 0 Hz, got {float(f[bad[0]])!r} at index "
+                             f"{int(bad[0])}; use e.g. np.logspace(-1, 3, 200)")
+    return f
 
 
 # --------------------------------------------------------------------------------------------
@@ -228,6 +260,11 @@ def forced_response(system: Any, sine: str, output: str, freqs: Sequence[float] 
     -------
     ForcedResponse
     """
+    check_frequencies(freqs, "forced_response")
+    if f"{sine}.f" not in system.parameters:
+        raise UnknownPathError(f"forced_response: '{sine}' is not a Sine block of {system.name} (no parameter "
+                               f"'{sine}.f'){suggest(f'{sine}.f', list(system.parameters))}")
+    system.output_index(output)
     base = dict(params or {})
     base.update({f"{sine}.amplitude": 0.0, f"{sine}.phase": 0.0, f"{sine}.t0": 0.0})
     if op is None:

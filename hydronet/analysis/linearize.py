@@ -16,13 +16,16 @@ derivatives to it, e.g. the ``offset`` of a ``Sine`` block is the small-signal i
 """
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass, field
 from typing import Any, Iterator, Sequence
 
 import casadi as ca
 import numpy as np
 
+from ..errors import HydronetWarning, UnknownPathError
 from ..solvers.initialization import OperatingPoint, steady_state
+from ..util import suggest
 
 __all__ = ["LinearModel", "Mode", "Modes", "linearize", "jacobian_functions", "state_matrices",
            "dominant_modes"]
@@ -417,7 +420,8 @@ class LinearModel:
         try:
             return names.index(item)
         except ValueError:
-            raise KeyError(f"linear model: '{item}' is not one of the {what}: {', '.join(names)}") from None
+            raise UnknownPathError(f"linear model: '{item}' is not one of the {what}: {', '.join(names) or 'none'}"
+                                   f"{suggest(str(item), names)}") from None
 
     def frequency_response(self, freqs: Sequence[float] | np.ndarray, input: str | int = 0,
                            output: str | int = 0) -> np.ndarray:
@@ -459,7 +463,7 @@ class LinearModel:
 def linearize(system: Any, op: OperatingPoint | None = None, *, params: dict[str, float] | None = None,
               inputs: Sequence[str] | None = None, outputs: Sequence[str] | None = None,
               input_values: dict[str, float] | None = None, start: dict[str, float] | None = None,
-              t: float | None = None) -> LinearModel:
+              t: float | None = None, steady_tol: float | None = 1e-3) -> LinearModel:
     """Linear model of ``system`` at an operating point, from the exact CasADi Jacobian.
 
     Parameters
@@ -483,10 +487,22 @@ def linearize(system: Any, op: OperatingPoint | None = None, *, params: dict[str
         Start guesses for the default operating point.
     t : float, optional
         Time of the linearization [s] (default the operating point's).
+    steady_tol : float or None
+        Largest accepted distance of ``op`` from an equilibrium, relative to each state's scale
+        (``max(|x|, nominal)``), estimated as the Newton step ``A^-1 x'``; beyond it a
+        :class:`~hydronet.errors.HydronetWarning` names the state with the largest scaled
+        derivative (eigenvalues of a point that is not steady describe no equilibrium). None:
+        no check (a linearization along a trajectory on purpose).
 
     Returns
     -------
     LinearModel
+
+    Raises
+    ------
+    UnknownPathError
+        An input that is neither an external input nor a parameter, or an unknown output path
+        (close names suggested); raised before any steady-state solve.
 
     Notes
     -----
@@ -496,11 +512,12 @@ def linearize(system: Any, op: OperatingPoint | None = None, *, params: dict[str
     refuse = getattr(system, "refuse_sampled_blocks", None)
     if refuse is not None:
         refuse("a linearization")
+    in_paths = list(system.inputs) if inputs is None else list(inputs)
+    out_paths = list(system.states) if outputs is None else list(outputs)
+    check_paths(system, in_paths, out_paths, "linearize")
     if op is None:
         op = steady_state(system, params=params, inputs=input_values, start=start)
     tt = op.t if t is None else float(t)
-    in_paths = list(system.inputs) if inputs is None else list(inputs)
-    out_paths = list(system.states) if outputs is None else list(outputs)
     J = jacobian_functions(system)
     mats = [np.array(m) for m in J(tt, op.x, op.z, op.p, op.u)]
     fx, fz, fu, fp, gx, gz, gu, gp, hx, hz, hu, hp = [
@@ -516,9 +533,8 @@ def linearize(system: Any, op: OperatingPoint | None = None, *, params: dict[str
         elif path in system.parameters:
             k = system.parameters.index(path)
             cols_f.append(fp[:, k]); cols_g.append(gp[:, k]); cols_h.append(hp[:, k]); u0.append(op.p[k])
-        else:
-            raise KeyError(f"linearize: '{path}' is neither an external input nor a parameter of {system.name}; "
-                           f"inputs: {', '.join(system.inputs) or 'none'}")
+        else:  # pragma: no cover - check_paths refused it
+            raise UnknownPathError(f"linearize: '{path}' is neither an external input nor a parameter")
     ni = len(in_paths)
     Fu = np.column_stack(cols_f) if ni else np.zeros((nx, 0))
     Gu = np.column_stack(cols_g) if ni else np.zeros((nz, 0))
@@ -551,5 +567,64 @@ def linearize(system: Any, op: OperatingPoint | None = None, *, params: dict[str
                    for p in out_paths])
     xdot0 = np.array(system.f_ode(tt, op.x, op.z, op.p, op.u)).ravel()
     xn = np.where(np.asarray(system.x_nominal) > 0, system.x_nominal, 1.0)
+    if steady_tol is not None:
+        warn_if_not_steady(system, A, np.asarray(op.x, float), xdot0, xn, steady_tol)
     return LinearModel(A, B, C, D, list(system.states), in_paths, out_paths, np.array(op.x, float),
                        np.array(u0, float), y0, xdot0, xn, op)
+
+
+def check_paths(system: Any, inputs: Sequence[str], outputs: Sequence[str], what: str) -> None:
+    """Refuse unknown input (external input or parameter) and output paths of ``system`` with
+    :class:`~hydronet.errors.UnknownPathError`, naming ``what`` asked and suggesting close names."""
+    allowed = list(system.inputs) + list(system.parameters)
+    known_in = set(allowed)
+    for path in inputs:
+        if path not in known_in:
+            raise UnknownPathError(
+                f"{what}: input '{path}' is neither an external input nor a parameter of {system.name}"
+                f"{suggest(str(path), allowed)}; external inputs: {', '.join(system.inputs) or 'none'}")
+    known_out = set(system.outputs) | set(system.states)
+    for path in outputs:
+        if path not in known_out:
+            raise UnknownPathError(f"{what}: output '{path}' is no variable of {system.name}"
+                                   f"{suggest(str(path), list(system.outputs))}")
+
+
+def warn_if_not_steady(system: Any, A: np.ndarray, x: np.ndarray, xdot: np.ndarray, nominal: np.ndarray,
+                       tol: float) -> float:
+    """Warn (:class:`~hydronet.errors.HydronetWarning`) when ``x`` is not an equilibrium.
+
+    The distance is the Newton step ``A^-1 x'`` (least squares when ``A`` is singular) relative to
+    each state's scale ``max(|x|, nominal)``: a derivative counts by how far it would move the
+    state before the dynamics stop it, not by its size in its own units.
+
+    Returns
+    -------
+    float
+        The largest relative step (0 for a system without states).
+    """
+    if not len(x):
+        return 0.0
+    scale = np.maximum(np.abs(x), nominal)
+    if not np.all(np.isfinite(xdot)):
+        bad = int(np.flatnonzero(~np.isfinite(xdot))[0])
+        warnings.warn(f"linearize: the point is not steady, der({system.states[bad]}) = {xdot[bad]!r}",
+                      HydronetWarning, stacklevel=3)
+        return float("inf")
+    As = A * scale[None, :] / scale[:, None]
+    rhs = xdot / scale
+    try:
+        step = np.linalg.lstsq(As, rhs, rcond=1e-12)[0] if np.all(np.isfinite(As)) else rhs
+    except np.linalg.LinAlgError:
+        step = rhs
+    rel = float(np.max(np.abs(step)))
+    if rel > tol:
+        k = int(np.argmax(np.abs(rhs)))
+        unit = system.units.get(system.states[k], "") if hasattr(system, "units") else ""
+        warnings.warn(
+            f"linearize: the point is not steady: der({system.states[k]}) = {xdot[k]:.4g} {unit}/s is the "
+            f"largest derivative (relative to the state's scale {scale[k]:.4g} {unit}), and a Newton step "
+            f"toward the equilibrium is {100 * rel:.3g} % of the state scale; the eigenvalues describe no equilibrium. Use "
+            "op = hn.steady_state(system, ...) (or linearize(..., steady_tol=None) on purpose)",
+            HydronetWarning, stacklevel=3)
+    return rel

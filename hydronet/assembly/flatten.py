@@ -30,6 +30,12 @@ class FlatEquation:
     residual: ca.SX
     owner: str          # component path, or "connect" for connection equations
     label: str          # short human description
+    #: physical domain(s) of the owner's ports, "+"-joined ("hydraulic", "translational",
+    #: "hydraulic+translational"); for a connection equation its port kind; "" when unknown
+    domain: str = ""
+    #: components whose prescribed values (a source, a fixed point) were substituted into this
+    #: equation by alias elimination (set by :func:`hydronet.structure.eliminate_aliases`)
+    fixed_by: tuple[str, ...] = ()
 
     def text(self) -> str:
         """``owner: label``, for error messages."""
@@ -85,7 +91,9 @@ def flatten(circuit: Circuit) -> FlatModel:
     Raises
     ------
     ModelError
-        A component's equation count does not match its unknowns (named).
+        The circuit has no components; a component's equation count does not match its unknowns;
+        an equation of one component reads another component's variable or parameter (not
+        through its own ports); ``equations()`` fails (each names the component).
     ConnectionError_
         A port of a component outside the circuit is connected, or two signal outputs meet.
     """
@@ -121,6 +129,9 @@ def flatten(circuit: Circuit) -> FlatModel:
 
     top_fluid = circuit.fluid if circuit.fluid is not None else Fluid()
     walk(circuit, "", top_fluid, "fluid")
+    if not comps:
+        raise ModelError(f"circuit {circuit.name} has no components (nothing to simulate); add some with "
+                         "circuit.add(name, component)")
 
     for path, comp in sorted(comps.items()):
         ctx.bind(comp, path, fluid=fluid_obj.get(path))
@@ -165,19 +176,50 @@ def _collect(model: FlatModel, fluids: dict[str, Component], ctx: BindingContext
     for path, comp in model.components.items():
         try:
             eqs = list(comp.equations())
-        except (ModelError, ParameterError):
-            raise
+        except (ModelError, ParameterError) as exc:
+            if str(exc).startswith(path):
+                raise
+            raise type(exc)(f"{path} ({type(comp).__name__}): equations(): {exc}") from exc
         except Exception as exc:
             raise ModelError(f"{path} ({type(comp).__name__}): equations() failed: {exc}") from exc
         _check_balance(path, comp, eqs)
+        domain = _domain(comp)
+        allowed = {path, model.fluid_of.get(path)} if comp.uses_fluid else {path}
         for i, eq in enumerate(eqs):
             if not isinstance(eq, Eq):
                 raise ModelError(f"{path}: equations() must return Eq objects, item {i} is {eq!r}")
-            model.equations.append(FlatEquation(eq.residual, path, eq.origin or f"equation {i + 1}"))
+            label = eq.origin or f"equation {i + 1}"
+            _check_own_symbols(path, comp, label, eq.residual, allowed, ctx)
+            model.equations.append(FlatEquation(eq.residual, path, label, domain))
     der = ctx.derivatives()
     for vp in model.variables:
         if vp in der:
             model.derivatives[vp] = der[vp]
+
+
+def _domain(comp: Component) -> str:
+    """The physical port kinds of ``comp``, sorted and ``+``-joined ("" for signal-only blocks)."""
+    return "+".join(sorted({p.kind.name for p in comp._ports.values() if not p.kind.signal}))
+
+
+def _check_own_symbols(path: str, comp: Component, label: str, residual: ca.SX, allowed: set,
+                       ctx: BindingContext) -> None:
+    """Refuse an equation of ``path`` that reads another component's symbols (it must go through
+    its own ports, so the connection stage sees the coupling) or a symbol of no component."""
+    for sym in ca.symvar(residual):
+        name = sym.name()
+        owner = ctx.owner_of(name)
+        if owner in allowed:
+            continue
+        if owner is None:
+            if name == "time":
+                continue
+            raise ModelError(f"{path} ({type(comp).__name__}), {label}: uses the symbol '{name}', which is no "
+                             "variable, parameter or port of the circuit; use hn.Variable/hn.Parameter "
+                             "declarations (or hn.time)")
+        raise ModelError(f"{path} ({type(comp).__name__}), {label}: reads '{name}' of component {owner}; a "
+                         f"component's equations may use only its own variables, parameters and ports. Give "
+                         f"{type(comp).__name__} a port (or a RealInput) and connect it to {owner}")
 
 
 def _collect_constraints(model: FlatModel, fluids: dict[str, Component], ctx: BindingContext) -> None:
@@ -238,20 +280,21 @@ def _connect(model: FlatModel, connections: list[tuple[str, tuple[Port, ...]]]) 
             continue
         if len(ports) == 1:
             model.closed_ports.append(group[0])
+        dom = kind.name
         across = [v.name for v in kind.variables if v.role == "across"]
         through = [v.name for v in kind.variables if v.role == "through"]
         for var in across:
             first = ports[0]._symbols[var]
             for other in ports[1:]:
                 model.equations.append(FlatEquation(first - other._symbols[var], "connect",
-                                                    f"{ports[0].path}.{var} = {other.path}.{var}"))
+                                                    f"{ports[0].path}.{var} = {other.path}.{var}", dom))
         for var in through:
             total = ca.SX(0)
             for p in ports:
                 total = total + p._symbols[var]
             label = (f"sum of {var} at node {', '.join(group)} = 0" if len(ports) > 1
                      else f"{group[0]}.{var} = 0 (unconnected port, closed)")
-            model.equations.append(FlatEquation(total, "connect", label))
+            model.equations.append(FlatEquation(total, "connect", label, dom))
 
 
 def _connect_signals(model: FlatModel, ports: list[Port]) -> None:

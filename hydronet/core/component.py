@@ -7,8 +7,11 @@ its own.
 """
 from __future__ import annotations
 
+import functools
+import inspect
+import math
 from dataclasses import dataclass, field
-from typing import Any, Iterable
+from typing import Any, Callable, Iterable
 
 import casadi as ca
 
@@ -32,11 +35,19 @@ class Eq:
     __slots__ = ("residual", "origin")
 
     def __init__(self, lhs: Any, rhs: Any = 0.0) -> None:
-        lhs = lhs.__SX__() if hasattr(lhs, "__SX__") else lhs
-        rhs = rhs.__SX__() if hasattr(rhs, "__SX__") else rhs
-        r = ca.SX(lhs) - ca.SX(rhs)
-        if r.numel() != 1:
-            raise ModelError(f"Eq needs scalar sides, got shape {r.shape}")
+        sides = []
+        for name, side in (("left", lhs), ("right", rhs)):
+            side = side.__SX__() if hasattr(side, "__SX__") else side
+            try:
+                sides.append(ca.SX(side))
+            except (TypeError, NotImplementedError, RuntimeError):
+                raise ModelError(f"Eq: the {name} side must be a number or a CasADi expression of the "
+                                 f"component's symbols, got {type(side).__name__} {side!r}") from None
+        shapes = [sd.shape for sd in sides]
+        if any(sd.numel() != 1 for sd in sides):
+            raise ModelError(f"Eq needs scalar sides, got shapes {shapes[0]} (left) and {shapes[1]} (right); "
+                             "write one Eq per element")
+        r = sides[0] - sides[1]
         self.residual: ca.SX = r
         self.origin: str = ""
 
@@ -80,6 +91,8 @@ class Component:
                 elif isinstance(attr, PortDeclaration):
                     ports[name] = attr
         cls._parameters, cls._variables, cls._port_decls = params, variables, ports
+        if "__init__" in cls.__dict__:
+            cls.__init__ = _naming_bad_starts(cls.__dict__["__init__"], cls.__name__)
 
     def __init__(self, **kwargs: Any) -> None:
         self._param_values = {n: p.value for n, p in self._parameters.items()}
@@ -121,7 +134,14 @@ class Component:
         if name not in known:
             from ..util import suggest
             raise ParameterError(f"{type(self).__name__}: no variable '{name}'{suggest(name, known)}")
-        self._start_values[name] = float(value)
+        try:
+            number = float(value)
+        except (TypeError, ValueError):
+            raise _BadStart(f"{type(self).__name__}.{name}: start value must be a number, got {value!r}",
+                            value, name) from None
+        if not math.isfinite(number):
+            raise _BadStart(f"{type(self).__name__}.{name}: start value must be finite, got {value!r}", value, name)
+        self._start_values[name] = number
         self._explicit_starts.add(name)
 
     def set_unit(self, name: str, unit: str) -> None:
@@ -179,6 +199,39 @@ class Component:
     def __repr__(self) -> str:
         where = f" at {self.path}" if self.path else ""
         return f"<{type(self).__name__}{where}>"
+
+
+class _BadStart(ParameterError):
+    """A start value that is not a finite number; carries the value so that a subclass'
+    ``__init__`` keyword (``Volume(p0=...)``) can be named instead of the local variable."""
+
+    def __init__(self, message: str, value: Any, local: str) -> None:
+        super().__init__(message)
+        self.value, self.local = value, local
+
+
+def _naming_bad_starts(init: Callable, cls_name: str) -> Callable:
+    """Wrap a component class' own ``__init__`` so that a bad start value given through one of its
+    keywords (``Volume(p0="abc")``) is reported as ``Volume.p0`` rather than ``Volume.port.p``."""
+    if getattr(init, "_names_bad_starts", False):
+        return init
+
+    @functools.wraps(init)
+    def wrapper(self, *args: Any, **kwargs: Any) -> None:
+        try:
+            init(self, *args, **kwargs)
+        except _BadStart as exc:
+            try:
+                bound = inspect.signature(init).bind_partial(self, *args, **kwargs).arguments
+            except TypeError:
+                raise exc from None
+            for key, value in bound.items():
+                if value is exc.value and key != exc.local and key not in ("self", "kwargs"):
+                    what = str(exc).split(": ", 1)[1]
+                    raise ParameterError(f"{cls_name}.{key}: {what} (the start of {exc.local})") from None
+            raise
+    wrapper._names_bad_starts = True  # type: ignore[attr-defined]
+    return wrapper
 
 
 @dataclass(frozen=True)

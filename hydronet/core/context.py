@@ -54,6 +54,7 @@ class BindingContext:
         self._owners: dict[int, Any] = {}     # keeps the keyed objects alive while bound
         self._der: dict[str, ca.SX] = {}
         self._var: dict[str, ca.SX] = {}
+        self._owner: dict[str, str] = {}     # symbol name (variable, der(variable), parameter) -> owner path
 
     # -- bindings -------------------------------------------------------------------------
     def bind(self, component: Any, path: str, fluid: Any = None) -> Binding:
@@ -63,14 +64,17 @@ class BindingContext:
             raise ModelError(f"component {type(component).__name__} is used twice ({self._bindings[key].path} "
                              f"and {path}); create one instance per place")
         b = Binding(path, fluid=fluid)
+        owner = self._owner
         for name in component._parameters:
             b.symbols[name] = ca.SX.sym(f"{path}.{name}")
+            owner[f"{path}.{name}"] = path
         for name in component._variables:
-            b.symbols[name] = self._new_variable(f"{path}.{name}")
+            b.symbols[name] = self._new_variable(f"{path}.{name}", path)
         for pname, port in component._ports.items():
             syms = {}
             for pv in port.declaration.variables():
-                syms[pv.name] = self._new_variable(f"{path}.{pname}.{pv.name}" if pv.name else f"{path}.{pname}")
+                syms[pv.name] = self._new_variable(f"{path}.{pname}.{pv.name}" if pv.name else f"{path}.{pname}",
+                                                   path)
             b.ports[pname] = syms
         self._bindings[key] = b
         self._owners[key] = component
@@ -80,11 +84,17 @@ class BindingContext:
         """The binding of ``component``, or None when it is not part of this compile."""
         return self._bindings.get(id(component))
 
-    def _new_variable(self, name: str) -> ca.SX:
+    def _new_variable(self, name: str, owner: str) -> ca.SX:
         sym = ca.SX.sym(name)
         self._der[name] = ca.SX.sym(f"der({name})")
         self._var[name] = sym
+        self._owner[name] = self._owner[f"der({name})"] = owner
         return sym
+
+    def owner_of(self, symbol_name: str) -> str | None:
+        """Path of the component a symbol (variable, ``der(variable)``, parameter) belongs to, or
+        None for a symbol this compile did not create (``time``, a stray ``SX.sym``)."""
+        return self._owner.get(symbol_name)
 
     # -- derivatives ----------------------------------------------------------------------
     def derivative_of(self, name: str) -> ca.SX | None:

@@ -10,7 +10,17 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
+from ..errors import ModelError
+
 __all__ = ["Parameter", "Variable"]
+
+
+def _number(value: Any, what: str, field: str) -> float:
+    """``float(value)``, or a ModelError naming the declaration and the field."""
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        raise ModelError(f"{what}: {field} must be a number, got {value!r}") from None
 
 
 class _Declaration:
@@ -50,7 +60,7 @@ class Parameter(_Declaration):
 
     def __init__(self, value: float, unit: str = "1", *, bounds: tuple[float | None, float | None] = (None, None),
                  positive: bool = False, description: str = "") -> None:
-        self.value = float(value)
+        self.value = _number(value, "Parameter", "default value")
         self.unit = unit
         self.bounds = bounds
         self.positive = positive
@@ -106,11 +116,12 @@ class Variable(_Declaration):
 
     def __init__(self, start: float = 0.0, *, fixed: bool | None = None, nominal: float = 1.0,
                  unit: str = "1", description: str = "") -> None:
-        if not nominal > 0:
-            raise ValueError(f"nominal must be > 0, got {nominal!r}")
-        self.start = float(start)
+        nominal = _number(nominal, "Variable", "nominal")
+        if not (nominal > 0 and math.isfinite(nominal)):
+            raise ModelError(f"Variable: nominal must be a finite number > 0 (a typical magnitude), got {nominal!r}")
+        self.start = _number(start, "Variable", "start")
         self.fixed = fixed
-        self.nominal = float(nominal)
+        self.nominal = nominal
         self.unit = unit
         self.description = description
 

@@ -20,7 +20,9 @@ def _context():
     from .context import current_context
     ctx = current_context()
     if ctx is None:
-        raise RuntimeError("der() can only be used inside Component.equations(), while a circuit compiles")
+        from ..errors import ModelError
+        raise ModelError("der() can only be used inside Component.equations(), while a circuit compiles "
+                         "(hn.compile calls equations(); outside it, variables are plain numbers)")
     return ctx
 
 

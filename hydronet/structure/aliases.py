@@ -84,6 +84,7 @@ def eliminate_aliases(flat: FlatModel) -> AliasResult:
     parent: dict[str, tuple[str, float]] = {v: (v, 1.0) for v in var_names}
     bound: dict[str, tuple[ca.SX, FlatEquation]] = {}
     kept: list[FlatEquation] = []
+    kept_names: list[list[str]] = []
     removed: list[FlatEquation] = []
 
     def find(v: str) -> tuple[str, float]:
@@ -105,6 +106,8 @@ def eliminate_aliases(flat: FlatModel) -> AliasResult:
         """Record ``vs[0] = sign * vs[1]`` in the union-find."""
         (ra, sa), (rb, sb) = find(vs[0]), find(vs[1])
         if ra == rb:
+            if flat.variables[vs[0]].kind == "through":
+                _no_reference(flat, eq, vs, [v for v in parent if find(v)[0] == ra])
             raise StructureError(
                 f"over-determined: {eq.text()} repeats a relation already implied by other connections "
                 f"between {vs[0]} and {vs[1]} (a closed loop of rigid connections); remove one connection",
@@ -114,7 +117,7 @@ def eliminate_aliases(flat: FlatModel) -> AliasResult:
         keep, drop, s_drop = (ra, rb, 1.0 / rel) if rank(ra) <= rank(rb) else (rb, ra, rel)
         # drop = s_drop * keep
         if drop in bound and keep in bound:
-            _two_fix(eq, bound[keep][1], bound[drop][1], vs)
+            _two_fix(flat, eq, bound[keep][1], bound[drop][1], vs)
         parent[drop] = (keep, s_drop)
         if drop in bound:
             expr, src = bound.pop(drop)
@@ -125,6 +128,7 @@ def eliminate_aliases(flat: FlatModel) -> AliasResult:
         vs = [n for n in names if n in var_names]
         if any(n in der_to_var for n in names) or len(vs) not in (1, 2):
             kept.append(eq)
+            kept_names.append(names)
             continue
         r = eq.residual
         sign = _plain_alias(r) if len(vs) == 2 and len(names) == 2 else None
@@ -134,26 +138,30 @@ def eliminate_aliases(flat: FlatModel) -> AliasResult:
         vsym = ca.vcat([flat.symbols[n] for n in vs])
         if not ca.is_linear(r, vsym):
             kept.append(eq)
+            kept_names.append(names)
             continue
         coef = ca.jacobian(r, vsym)
         if not coef.is_constant():
             kept.append(eq)
+            kept_names.append(names)
             continue
         c = [float(ca.DM(coef[0, i])) for i in range(len(vs))]
         offset = ca.simplify(ca.substitute(r, vsym, ca.DM.zeros(len(vs))))
         if len(vs) == 2:
             if not (offset.is_zero() and abs(abs(c[0]) - abs(c[1])) == 0.0 and c[0] != 0.0):
                 kept.append(eq)
+                kept_names.append(names)
                 continue
             _merge(eq, vs, -c[1] / c[0])             # a = sign * b
         else:
             if c[0] == 0.0:
                 kept.append(eq)
+                kept_names.append(names)
                 continue
             r0, s0 = find(vs[0])
             expr = -offset / c[0] / s0               # value of the root
             if r0 in bound:
-                _two_fix(eq, bound[r0][1], eq, vs)
+                _two_fix(flat, eq, bound[r0][1], eq, vs)
             bound[r0] = (expr, eq)
             removed.append(eq)
 
@@ -165,12 +173,15 @@ def eliminate_aliases(flat: FlatModel) -> AliasResult:
     groups: dict[str, list[str]] = {}
     for v, (r, s) in root.items():
         groups.setdefault(r, []).append(v)
+    fixer: dict[str, str] = {}          # symbol of a state fixed by a source -> that source
     for r, members in sorted(groups.items()):
         states = [m for m in members if m in state_cand]
         if r in result.bound:
             expr = result.bound[r]
             if states:
                 _refuse_input_driven_state(flat, states, expr, bound[r][1].owner)
+                for m in members:
+                    fixer[m] = fixer[flat.derivatives[m].name()] = bound[r][1].owner
             dexpr = ca.jacobian(expr, TIME) if ca.depends_on(expr, TIME) else ca.SX(0)
             for m in members:
                 s = root[m][1]
@@ -191,17 +202,74 @@ def eliminate_aliases(flat: FlatModel) -> AliasResult:
         res = ca.substitute([e.residual for e in kept], old, new)
     else:
         res = [e.residual for e in kept]
-    result.equations = [FlatEquation(r_, e.owner, e.label) for r_, e in zip(res, kept)]
+    result.equations = [FlatEquation(r_, e.owner, e.label, e.domain,
+                                     tuple(sorted({fixer[n] for n in names if n in fixer})) if fixer else ())
+                        for r_, e, names in zip(res, kept, kept_names)]
     return result
 
 
-def _two_fix(eq: FlatEquation, first: FlatEquation, second: FlatEquation, vs: list[str]) -> None:
-    owners = sorted({first.owner, second.owner, eq.owner} - {"connect"})
+def _port_kind(flat: FlatModel, var: str) -> str:
+    """Kind name of the port that variable ``var`` belongs to ("" for an internal variable)."""
+    info = flat.variables.get(var)
+    comp = flat.components.get(info.owner) if info is not None else None
+    if comp is None:
+        return ""
+    port = comp._ports.get(var[len(info.owner) + 1:].split(".")[0])
+    return port.kind.name if port is not None else ""
+
+
+def _no_reference(flat: FlatModel, eq: FlatEquation, vs: list[str], members: list[str]) -> None:
+    """A closed ring of rigid flow (force) relations: an island of two-ports that only see
+    differences of pressure (position), so nothing fixes its level."""
+    comps = sorted({flat.variables[m].owner for m in members})
+    if _port_kind(flat, vs[0]) == "translational":
+        what, fix = ("position reference", "nothing fixes where it is (no Fixed point, position source or "
+                     "Mass on it). Connect a Fixed (or a Mass) to one of its flanges")
+    else:
+        what, fix = ("pressure reference", "nothing fixes its pressure level (no Tank, pressure source or "
+                     "Volume on it). Connect a Tank (or a Volume) to one of its nodes")
     raise StructureError(
-        f"over-determined: {first.text()} and {second.text()} both fix the value of {' / '.join(vs)} "
-        f"(components {', '.join(owners)}); two sources cannot set the same node: remove one or put a "
-        "resistance between them",
-        over={o: [e.label for e in (first, second, eq) if e.owner == o] for o in owners})
+        f"no {what}: {', '.join(comps)} form a closed ring of two-ports ({' and '.join(vs)} are one flow "
+        f"all around it; {eq.text()} closes the ring) and {fix}",
+        over={eq.owner: [eq.label]}, under={c: [] for c in comps})
+
+
+def _two_fix(flat: FlatModel, eq: FlatEquation, first: FlatEquation, second: FlatEquation,
+             vs: list[str]) -> None:
+    owners = sorted({first.owner, second.owner, eq.owner} - {"connect"})
+    over = {o: [e.label for e in (first, second, eq) if e.owner == o] for o in owners}
+    both = (f"{first.text()} and {second.text()} both fix the value of {' / '.join(vs)}" +
+            (f" (components {', '.join(owners)})" if owners else ""))
+    closed = [e for e in (first, second) if e.owner == "connect" and e.label.endswith("(unconnected port, closed)")]
+    source = [e for e in (first, second) if all(e is not c for c in closed)]
+    if len(closed) == 2:
+        ports = [e.label.split(" = ", 1)[0].rsplit(".", 1)[0] for e in closed]
+        comps = sorted({p.rsplit(".", 1)[0] for p in ports})
+        by = " and ".join(comps)
+        raise StructureError(
+            f"over-determined: ports {ports[0]} and {ports[1]} are both unconnected (closed), and {by} tie"
+            f"{'s' if len(comps) == 1 else ''} "
+            f"their through-flows together ({both}): connect at least one of them (a pump or two-port needs "
+            "something on both sides)", over=over)
+    if closed and source:
+        port = closed[0].label.split(" = ", 1)[0].rsplit(".", 1)[0]
+        src = source[0].owner
+        kind = type(flat.components[src]).__name__ if src in flat.components else "component"
+        if _port_kind(flat, vs[0]) == "translational":
+            quantity, state, fix = "force", "free: zero force", "a Mass, a Spring or a Fixed point"
+        else:
+            quantity, state, fix = "flow", "closed: zero flow", "a Volume, a Tank or a resistance leading to one"
+        if port.startswith(src + "."):
+            where = f"its port {port} is not connected ({state})"
+        else:
+            where = f"it feeds a dead end: port {port} is not connected ({state})"
+        raise StructureError(
+            f"over-determined: {src} ({kind}) sets a {quantity}, but {where}, so the {quantity} has nowhere to "
+            f"go ({both}); this is one source at a closed node, not two sources. Connect {port} to {fix}, or "
+            f"remove {src}", over=over)
+    raise StructureError(
+        f"over-determined: {both}; two sources cannot set the same node: remove one or put a "
+        "resistance between them", over=over)
 
 
 def _refuse_input_driven_state(flat: FlatModel, states: list[str], expr: ca.SX, owner: str) -> None:

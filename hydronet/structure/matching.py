@@ -76,13 +76,7 @@ def match(inc: Incidence, *, states: set[str], owner_of: dict[str, str]) -> list
     const = [i for i in sorted(over_eqs) if not inc.rows[i]
              and any(s.name() in states for s in ca.symvar(inc.equations[i].residual))]
     if const:
-        comps = sorted({inc.equations[i].owner for i in const} - {"connect"})
-        sts = sorted({s.name() for i in const for s in ca.symvar(inc.equations[i].residual) if s.name() in states})
-        raise HighIndexError(
-            f"high index: the equations of {', '.join(comps) or 'the connections'} constrain the states "
-            f"{', '.join(sts)} algebraically (index > 1, e.g. capacitances joined by a rigid relation); "
-            "put a resistance (Orifice, LaminarResistance) between them, or merge them into one Volume",
-            over=over, under=under)
+        raise _high_index([inc.equations[i] for i in const], states, over, under)
     parts = []
     if over:
         parts.append("over-determined (too many equations): " +
@@ -92,6 +86,31 @@ def match(inc: Incidence, *, states: set[str], owner_of: dict[str, str]) -> list
                      "; ".join(f"{k}: {', '.join(v)}" for k, v in under.items()))
     raise StructureError(f"structurally singular ({m} equations, {n} unknowns): " + " | ".join(parts),
                          over=over, under=under)
+
+
+def _high_index(eqs: list[FlatEquation], states: set[str], over: dict, under: dict) -> HighIndexError:
+    """The error for equations that relate states only, with advice for the states' domain:
+    capacitances joined rigidly (hydraulic) or a prescribed position driving a mass (translational)."""
+    comps = sorted({e.owner for e in eqs} - {"connect"})
+    sts = sorted({s.name() for e in eqs for s in ca.symvar(e.residual) if s.name() in states})
+    fixers = sorted({f for e in eqs for f in getattr(e, "fixed_by", ())})
+    domains = {d for e in eqs for d in getattr(e, "domain", "").split("+") if d}
+    who = ", ".join(comps) or "the connections"
+    if domains == {"translational"}:
+        cause = (f"{', '.join(fixers)} prescribe{'s' if len(fixers) == 1 else ''} the motion of {who}" if fixers
+                 else f"the equations of {who} fix the motion")
+        return HighIndexError(
+            f"high index: {cause}, which constrains the states {', '.join(sts)} algebraically (index > 1): a "
+            "position source driving a mass needs a compliance: put a Spring/Damper between them, or prescribe "
+            "a force (ConstantForce, Force) instead of a position", over=over, under=under)
+    advice = ("put a resistance (Orifice, LaminarResistance) between them, or merge them into one Volume")
+    if "translational" in domains:
+        advice += ("; where a prescribed position drives a mass, put a Spring/Damper between them or prescribe "
+                   "a force")
+    by = f" (with the values prescribed by {', '.join(fixers)})" if fixers else ""
+    return HighIndexError(
+        f"high index: the equations of {who} constrain the states {', '.join(sts)} algebraically{by} (index > 1, "
+        f"e.g. capacitances joined by a rigid relation); {advice}", over=over, under=under)
 
 
 def _reach(start: list[int], adj: list[list[int]], back: dict[int, int]) -> set[int]:
