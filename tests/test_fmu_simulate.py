@@ -273,12 +273,29 @@ def test_step_time_is_tunable(exported, version):
     assert np.max(np.abs(np.asarray(base["ctrl.I"]) - np.asarray(native["ctrl.I"]))) > 0.1 * np.max(base["ctrl.I"])
 
 
+_REFUSAL_SCRIPT = textwrap.dedent("""
+    import json, sys
+    import fmpy
+    from fmpy.fmi1 import FMICallException
+    path, fmi_type, values = sys.argv[1], sys.argv[2], json.loads(sys.argv[3])
+    try:
+        fmpy.simulate_fmu(path, fmi_type=fmi_type, stop_time=0.01, output_interval=1e-3, start_values=values)
+        print("NO-EXCEPTION")
+    except FMICallException as exc:
+        print("EXCEPTION:", exc)
+""")
+
+
 @pytest.mark.parametrize("fmi_type", ["ModelExchange", "CoSimulation"])
 @pytest.mark.parametrize("version", ["2.0", "3.0"])
-def test_violating_parameters_are_refused(exported, version, fmi_type, capsys):
+def test_violating_parameters_are_refused(exported, version, fmi_type):
     """Out-of-range values are refused when set, cross-parameter constraints when initialization ends;
-    the log names the parameter / the constraint owner.parameter, as hydronet's own check does."""
-    from fmpy.fmi1 import FMICallException
+    the log names the parameter / the constraint owner.parameter, as hydronet's own check does.
+
+    Each refused run goes through fmpy in a fresh interpreter: fmpy's FMI 2 variadic-logger proxy
+    keeps a C pointer to the logger of an earlier instance, and the FMU's error message would be
+    sent through that stale pointer (a segmentation fault that depends on test order)."""
+    import json
     from hydronet.errors import ParameterError
     system, path, inputs, t_end, _ = exported[("step_pi_flow", version)]
     fmi3 = version == "3.0"
@@ -289,26 +306,22 @@ def test_violating_parameters_are_refused(exported, version, fmi_type, capsys):
         with pytest.raises(ParameterError) as native:
             system.param_vector(values)
         assert native.value.args[0].split(": ", 1)[0] in text     # the same culprit as the native check
-        capsys.readouterr()
-        # fmpy's default logger prints the FMU's messages (a logger of one's own must not be passed
-        # for FMI 2: fmpy's variadic-logger proxy keeps it in a C global beyond the call)
-        with pytest.raises(FMICallException, match=call):
-            fmpy.simulate_fmu(str(path), fmi_type=fmi_type, stop_time=0.01, output_interval=1e-3,
-                              start_values=values)
-        printed = capsys.readouterr().out
+        run = subprocess.run([sys.executable, "-c", _REFUSAL_SCRIPT, str(path), fmi_type, json.dumps(values)],
+                             capture_output=True, text=True, timeout=120)
+        printed = run.stdout
+        assert "EXCEPTION:" in printed and call in printed.split("EXCEPTION:", 1)[1], (values, printed, run.stderr)
         assert f"[ERROR] {'fmi3' if fmi3 else 'fmi2'}{call}: " in printed and text in printed, (text, printed)
 
 
-@pytest.mark.parametrize("version", ["2.0", "3.0"])
-def test_refused_parameter_change_after_initialization_keeps_the_old_values(exported, version, tmp_path):
-    """In event mode (ME) a change that breaks ctrl.y_max > ctrl.y_min is refused as a whole; a valid
-    change of step.t0 moves the next time event."""
+def _refused_change_body(path: str, version: str, tmp: str) -> None:
+    """Body of the next test, run in a fresh interpreter (see test_violating_parameters_are_refused)."""
+    from pathlib import Path
+
     from fmpy import read_model_description
     from fmpy.fmi1 import FMICallException
-    system, path, inputs, t_end, _ = exported[("step_pi_flow", version)]
-    md = read_model_description(str(path))
+    md = read_model_description(path)
     vr = {v.name: v.valueReference for v in md.modelVariables}
-    fmu = _instance(path, md, "ModelExchange", tmp_path)
+    fmu = _instance(path, md, "ModelExchange", Path(tmp))
     fmi3 = version == "3.0"
     get = fmu.getFloat64 if fmi3 else fmu.getReal
     setv = fmu.setFloat64 if fmi3 else fmu.setReal
@@ -319,12 +332,28 @@ def test_refused_parameter_change_after_initialization_keeps_the_old_values(expo
         fmu.enterInitializationMode()
     fmu.exitInitializationMode()
     info = fmu.updateDiscreteStates() if fmi3 else fmu.newDiscreteStates()
-    assert info[-2] and info[-1] == pytest.approx(0.05)          # (..., nextEventTimeDefined, nextEventTime)
-    with pytest.raises(FMICallException):
+    assert info[-2] and abs(info[-1] - 0.05) < 1e-12          # (..., nextEventTimeDefined, nextEventTime)
+    try:
         setv([vr["ctrl.K"], vr["ctrl.y_min"]], [2e-4, 1.0])
+        raise AssertionError("the change breaking ctrl.y_max > ctrl.y_min was accepted")
+    except FMICallException:
+        pass
     assert get([vr["ctrl.K"], vr["ctrl.y_min"]]) == [1e-4, 0.0]
     setv([vr["step.t0"]], [0.07])
     info = fmu.updateDiscreteStates() if fmi3 else fmu.newDiscreteStates()
-    assert info[-2] and info[-1] == pytest.approx(0.07)
+    assert info[-2] and abs(info[-1] - 0.07) < 1e-12
     fmu.terminate()
     fmu.freeInstance()
+
+
+@pytest.mark.parametrize("version", ["2.0", "3.0"])
+def test_refused_parameter_change_after_initialization_keeps_the_old_values(exported, version, tmp_path):
+    """In event mode (ME) a change that breaks ctrl.y_max > ctrl.y_min is refused as a whole; a valid
+    change of step.t0 moves the next time event. (In a fresh interpreter: the refusal logs an error.)"""
+    from pathlib import Path
+    _, path, _, _, _ = exported[("step_pi_flow", version)]
+    code = ("import sys; sys.path.insert(0, sys.argv[1]); from test_fmu_simulate import _refused_change_body; "
+            "_refused_change_body(sys.argv[2], sys.argv[3], sys.argv[4]); print('OK')")
+    run = subprocess.run([sys.executable, "-c", code, str(Path(__file__).parent), str(path), version, str(tmp_path)],
+                         capture_output=True, text=True, timeout=120)
+    assert run.returncode == 0 and "OK" in run.stdout, run.stdout + run.stderr
