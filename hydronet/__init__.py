@@ -6,11 +6,12 @@ Compose components into a :class:`Circuit`, :func:`compile` it into a :class:`Sy
 from . import circuits, components, errors
 from .circuit import Circuit
 from .compiler import compile
+from .ensemble import Ensemble, simulate_many
 from .core import Component, Eq, Flange, HydraulicPort, Parameter, RealInput, RealOutput, Require, Variable, der, time
 from .result import Result
 from .solvers import Event, OperatingPoint, simulate, steady_state
 from .system import System
 
 __all__ = ["Circuit", "Component", "Eq", "Flange", "HydraulicPort", "Parameter", "RealInput", "RealOutput",
-           "Require", "Variable", "der", "time", "compile", "System", "simulate", "steady_state", "Result", "Event", "OperatingPoint", "components", "circuits", "errors"]
+           "Require", "Variable", "der", "time", "compile", "System", "simulate", "simulate_many", "Ensemble", "steady_state", "Result", "Event", "OperatingPoint", "components", "circuits", "errors"]
 __version__ = "0.1.0"

@@ -154,3 +154,17 @@ def test_bad_input_exits_nonzero_with_one_line(args, needle):
     assert res.returncode == 2, (args, res.stdout, res.stderr)
     lines = res.stderr.strip().splitlines()
     assert len(lines) == 1 and needle in lines[0], res.stderr
+
+
+def test_sweep_transient_table_csv_and_errors(tmp_path):
+    out = run("sweep", "pressure_control_valve", "--transient", "--param", "valve.d=-1:20:2", "--t-end", "0.02",
+              "--metric", "max:consumer.port.p", "--csv", str(tmp_path / "e.csv"), "--workers", "0")
+    assert out.returncode == 0, out.stderr
+    rows = list(csv.DictReader(open(tmp_path / "e.csv")))
+    assert [r["ok"] for r in rows] == ["0", "1"] and "valve.d" in rows[0]["error"]
+    ref = hn.simulate(hn.compile(hn.circuits.get("pressure_control_valve")), 0.02, params={"valve.d": 20.0},
+                      n_points=1201)
+    assert float(rows[1]["max:consumer.port.p"]) == pytest.approx(ref["consumer.port.p"].max(), rel=1e-9)
+    bad = run("sweep", "pressure_control_valve", "--transient", "--param", "valve.d=1:2:2", "--metric", "peak:x")
+    assert bad.returncode == 2 and "unknown kind 'peak'" in bad.stderr
+    assert run("sweep", "pressure_control_valve", "--param", "valve.d=1:2:2", "--metric", "max:valve.x").returncode == 2

@@ -8,6 +8,10 @@ Registered into :mod:`hydronet.cli` on import (the CLI imports this module when 
 * ``hydronet sweep CIRCUIT --param path=start:stop:n[:log] [--param ...] [--plot map.png]
   [--csv map.csv] [--dask ADDRESS] [--workers N]`` -- stability map over one or two parameters
   (:func:`hydronet.analysis.stability_map`), with a progress bar for long sweeps;
+* ``hydronet sweep CIRCUIT --transient --param path=start:stop:n [...] --metric KIND:PATH[:X] [--t-end T]
+  [--csv cases.csv] [--plot fan.png --output PATH]`` -- one simulation per grid point
+  (:func:`hydronet.simulate_many`; paths may be parameters, inputs or starts), a table of the
+  metrics per case (``max:clutch.p_K``, ``time_above:clutch.p_K:5e5``, ..., parsed, never evaluated);
 * ``hydronet bode CIRCUIT --input PATH[=VALUE] --output PATH [--fmin F] [--fmax F] [--n N]
   [--plot file] [--csv file]`` -- frequency response of the linearization (:func:`hydronet.analysis.bode`).
 
@@ -144,16 +148,87 @@ def _write_map_csv(file: Path, smap: Any) -> None:
                        + [f"{v:.10g}" for v in smap.states[idx]])
 
 
+def _write_ensemble_csv(file: Path, names: list[str], grid: list[dict[str, float]], metric_names: list[str],
+                        values: np.ndarray, ens: Any) -> None:
+    import csv
+    with open(file, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["case"] + names + metric_names + ["ok", "error"])
+        for i, case in enumerate(grid):
+            err = ens.errors[i]
+            w.writerow([i] + [f"{case[n]:.10g}" for n in names] + [f"{v:.10g}" for v in values[i]]
+                       + [int(err is None), "" if err is None else f"{err.type}: {err.message.splitlines()[0]}"])
+
+
+def _sweep_transient(args: argparse.Namespace) -> int:
+    """``sweep --transient``: one simulation per point of the --param grid, metrics per case."""
+    import itertools
+
+    import hydronet as hn
+    from ..ensemble import parse_metric
+    if args.refine:
+        raise ValueError("--refine applies to stability maps, not to --transient ensembles")
+    axes = [parse_range(p) for p in args.param]
+    names = [p for p, _ in axes]
+    if len(set(names)) != len(names):
+        raise ValueError("a --param path is given twice")
+    metrics = [parse_metric(m) for m in (args.metric or [])]
+    circuit, system = _build(args)
+    for m in metrics:
+        if m.path not in system.outputs:
+            from ..util import suggest
+            raise ValueError(f"--metric '{m.name}': no variable '{m.path}' in {system.name}"
+                             f"{suggest(m.path, system.outputs)}")
+    meta = circuit.metadata
+    t_end = args.t_end if args.t_end is not None else float(meta.get("t_end", 1.0))
+    grid = [dict(zip(names, map(float, vals))) for vals in itertools.product(*[v for _, v in axes])]
+    keep = sorted({m.path for m in metrics} | ({args.output} if args.output else set())) or None
+    client = _connect_dask(args.dask) if args.dask else None
+    try:
+        ens = hn.simulate_many(system, grid, t_end, workers=args.workers, client=client, progress=True,
+                               params=_assignments(args.set, "--set"), inputs=_assignments(args.input, "--input"),
+                               start=_assignments(args.start, "--start"), keep=keep,
+                               n_points=int(meta.get("n_points", 501)), solver=meta.get("solver", "cvodes"))
+    finally:
+        if client is not None:
+            client.close()
+    values = np.column_stack([ens.metric(m, on_error="nan") for m in metrics]) if metrics else np.zeros((len(grid), 0))
+    print(f"transient ensemble of {system.name}: {len(grid)} runs to t = {t_end:g} s, {int(ens.ok.sum())} ok, "
+          f"{len(grid) - int(ens.ok.sum())} failed ({ens.backend}, {ens.wall_time:.3g} s)")
+    cols = names + [m.name for m in metrics]
+    widths = [max(12, len(c)) for c in cols]
+    print(f"{'case':>5}  " + "  ".join(f"{c:>{w}}" for c, w in zip(cols, widths)) + "  status")
+    for i, case in enumerate(grid):
+        err = ens.errors[i]
+        cells = [f"{v:>{w}.6g}" for v, w in zip([case[n] for n in names] + list(values[i]), widths)]
+        status = "ok" if err is None else f"{err.type}: {err.message.splitlines()[0][:80] if err.message else ''}"
+        print(f"{i:>5}  " + "  ".join(cells) + f"  {status}")
+    if args.csv:
+        _write_ensemble_csv(args.csv, names, grid, [m.name for m in metrics], values, ens)
+        print(f"wrote {args.csv}")
+    if args.plot:
+        if not args.output:
+            raise ValueError("--plot with --transient needs --output PATH (the variable drawn as a fan)")
+        ens.plot(args.output, file=args.plot)
+        print(f"wrote {args.plot}")
+    return 0
+
+
 @command("sweep")
 def _sweep(args: argparse.Namespace) -> int:
     from .sweep import stability_map
     if not args.param:
         raise ValueError("give at least one --param path=start:stop:n")
+    if args.workers is not None and args.workers < 0:
+        raise ValueError(f"--workers must be >= 0, got {args.workers}")
+    if args.transient:
+        return _sweep_transient(args)
+    for flag, given in (("--metric", args.metric), ("--t-end", args.t_end), ("--output", args.output)):
+        if given:
+            raise ValueError(f"{flag} needs --transient (a stability map has no trajectories)")
     if len(args.param) > 2:
         raise ValueError(f"at most two --param axes, got {len(args.param)}")
     axes = [parse_range(p) for p in args.param]
-    if args.workers is not None and args.workers < 0:
-        raise ValueError(f"--workers must be >= 0, got {args.workers}")
     _, system = _build(args)
     for path, _ in axes:
         if path not in system.parameters:
@@ -268,6 +343,13 @@ def _add_parsers(sub: Any) -> None:
     sw.add_argument("--dask", default=None, metavar="ADDRESS", help="run on this Dask scheduler (tcp://host:port)")
     sw.add_argument("--workers", type=int, default=None, help="local worker processes (default: all cores; 0: serial)")
     sw.add_argument("--refine", action="store_true", help="locate the boundary between grid points by root finding")
+    sw.add_argument("--transient", action="store_true",
+                    help="simulate every grid point (parameters, inputs or starts) instead of a stability map")
+    sw.add_argument("--t-end", type=float, default=None, help="--transient: end time [s] (circuit default)")
+    sw.add_argument("--metric", action="append", metavar="KIND:PATH[:NUMBER]",
+                    help="--transient: max|min|final|initial|mean:PATH, at:PATH:T, time_above|time_below:PATH:LEVEL, "
+                         "first_above|first_below:PATH:LEVEL (repeatable)")
+    sw.add_argument("--output", default=None, metavar="PATH", help="--transient: variable drawn as a fan by --plot")
 
     bp = sub.add_parser("bode", help="frequency response of the linearization")
     _common(bp)
