@@ -5,8 +5,6 @@ must raise the hydronet exception (also an instance of the builtin a caller woul
 knowing hydronet) whose message names the culprit (``regex`` is searched in it). Warnings are
 turned into errors for the cases whose answer is a :class:`~hydronet.errors.HydronetWarning`.
 
-Rows marked ``PENDING`` are fixed in files of other engineers (the solver's argument checks, the
-physical-range guards at simulation start); they are strict xfails until those land.
 Command-line cases run ``hydronet.cli.main`` in process: exit status 2 and one ``error:`` line.
 """
 from __future__ import annotations
@@ -29,7 +27,6 @@ from hydronet.errors import (ConnectionError_, FileError, HighIndexError, Hydron
                              InitializationError, ModelError, ParameterError, SolverError, StructureError,
                              UnknownPathError)
 
-PENDING_SIM = "needs the simulate/steady engineer (argument checks and physical-range guards in hydronet/solvers)"
 
 
 # --------------------------------------------------------------------------------------------
@@ -374,11 +371,11 @@ CASES = [
      r"unknown variable 'v\.port\.pp'"),
     ("start_not_a_state", lambda: sim(start={"o.a.q": 1.0}), InitializationError, RuntimeError,
      r"'o\.a\.q' is not a state"),
-    ("max_step_negative", lambda: sim(max_step=-1e-3), ParameterError, ValueError, r"max_step", PENDING_SIM),
+    ("max_step_negative", lambda: sim(max_step=-1e-3), ParameterError, ValueError, r"max_step"),
     ("start_nan", lambda: sim(start={"v.port.p": math.nan}), (ParameterError, InitializationError),
-     (ValueError, RuntimeError), r"v\.port\.p", PENDING_SIM),
-    ("atol_too_loose", as_errors(lambda: sim(atol=1e3)), HydronetWarning, UserWarning, r"atol", PENDING_SIM),
-    ("simulate_uncompiled_circuit", uncompiled, HydronetError, (TypeError, ValueError), r"compile", PENDING_SIM),
+     (ValueError, RuntimeError), r"v\.port\.p"),
+    ("atol_too_loose", as_errors(lambda: sim(atol=1e3)), HydronetWarning, UserWarning, r"atol"),
+    ("simulate_uncompiled_circuit", uncompiled, HydronetError, (TypeError, ValueError), r"compile"),
     # -- physics faults
     ("blow_up", lambda: hn.simulate(hn.compile(circuit_with(("b", BlowUp()))), 2.0, solver="bdf"), SolverError, RuntimeError,
      r"failed at t = .*b\.x"),
@@ -386,10 +383,10 @@ CASES = [
         ("m", Mass()), ("f", hn.components.ConstantForce(F=10.0)), connect=[("f.flange", "m.a")]))),
      InitializationError, RuntimeError, r"der\(m\.v\)"),
     ("negative_start_pressure", lambda: hn.simulate(hn.compile(drain(p0=-1e5)), 0.01), HydronetError,
-     (ValueError, RuntimeError), r"v\.port\.p|v\.p0", PENDING_SIM),
+     (ValueError, RuntimeError), r"v\.port\.p|v\.p0"),
     ("negative_source_pressure", lambda: hn.simulate(hn.compile(circuit_with(
         ("s", PressureSource(p=-5e5)), ("o", Orifice()), ("t", Tank()), connect=[("s.port", "o.a"), ("o.b", "t.port")])),
-        0.01), HydronetError, (ValueError, RuntimeError), r"\bs\.p\b|s\.port\.p", PENDING_SIM),
+        0.01), HydronetError, (ValueError, RuntimeError), r"\bs\.p\b|s\.port\.p"),
     ("pump_into_closed_volume", pump_into_closed_volume, HydronetError, (ValueError, RuntimeError),
      r"vol\.port\.p|pump"),
     # -- analysis and results

@@ -131,9 +131,6 @@ def test_random_circuits_simulate_conserve_volume_and_repeat(drawn: Drawn):
     assert time.perf_counter() - wall < WALL_LIMIT
 
 
-@pytest.mark.xfail(strict=True, reason="needs the simulate/steady engineer: a flow source into resistances "
-                   "without a volume or tank gives a numerically singular linear block, and the result holds "
-                   "inf silently (the NaN/inf guard on outputs in hydronet/solvers turns it into an error)")
 @settings(max_examples=10, deadline=None, derandomize=True)
 @given(circuits())
 def test_random_circuits_refused_only_with_hydronet_errors_when_broken(drawn: Drawn):

@@ -27,7 +27,7 @@ from ..errors import HydronetWarning
 from ..system import System
 
 __all__ = ["PressureCheck", "pressure_checks", "RangeViolation", "first_violation", "batch_physical",
-           "CavitationWarning"]
+           "CavitationWarning", "trajectory_violations", "trajectory_in_range"]
 
 
 class CavitationWarning(HydronetWarning):
@@ -160,3 +160,102 @@ def batch_physical(system: System, x: np.ndarray, p: np.ndarray) -> np.ndarray:
         if c.i_pvap is not None:
             ok &= val >= p[:, c.i_pvap] - _SLACK * c.nominal
     return ok
+
+
+def _state_check_arrays(system: System) -> tuple:
+    """Index arrays of the pressure checks on states (cached): the checks, state indices, E0/Kp/p_vap
+    parameter indices (-1: none)."""
+    def build() -> tuple:
+        cs = [c for c in pressure_checks(system) if c.state is not None]
+        col = np.array([c.state for c in cs], dtype=int)
+        e0 = np.array([-1 if c.i_E0 is None else c.i_E0 for c in cs], dtype=int)
+        kp = np.array([-1 if c.i_Kp is None else c.i_Kp for c in cs], dtype=int)
+        pv = np.array([-1 if c.i_pvap is None else c.i_pvap for c in cs], dtype=int)
+        nom = np.array([c.nominal for c in cs], dtype=float)
+        return cs, col, e0, kp, pv, nom
+    return system.cache.get("pressure_state_checks", build)
+
+
+def _first_hit(mask: np.ndarray) -> tuple[int, int] | None:
+    """(row, column) of the first True of a 2-D mask in row order, or None."""
+    rows = np.flatnonzero(mask.any(axis=1))
+    if not rows.size:
+        return None
+    r = int(rows[0])
+    return r, int(np.flatnonzero(mask[r])[0])
+
+
+def trajectory_violations(system: System, x: np.ndarray, p: np.ndarray) -> tuple:
+    """The first range violations along a state trajectory ``x`` (shape ``(N, nx)``, SI units).
+
+    Vectorized over the rows and the pressure states (a few array operations per run).
+
+    Returns
+    -------
+    error : tuple (row, RangeViolation) or None
+        The earliest row with a non-finite state, a pressure state where the bulk modulus
+        ``E0 + Kp*p`` [Pa] is at or below zero, or one below its fluid's vapour pressure ``p_vap``.
+    vacuum : tuple (row, RangeViolation) or None
+        The earliest row with a pressure state below 0 Pa absolute whose fluid has no ``p_vap``
+        (a :class:`CavitationWarning`, not an error).
+    """
+    x = np.atleast_2d(np.asarray(x, dtype=float))
+    found: list[tuple[int, RangeViolation]] = []
+    hit = _first_hit(~np.isfinite(x))
+    if hit is not None:
+        path = system.states[hit[1]]
+        found.append((hit[0], RangeViolation("nonfinite", path, _owner(system, path), float(x[hit]), float("nan"),
+                                             hit[1])))
+    cs, col, e0, kp, pv, nom = _state_check_arrays(system)
+    vacuum = None
+    if cs:
+        with np.errstate(invalid="ignore", over="ignore"):
+            xp = x[:, col]
+            has_e = e0 >= 0
+            E0 = np.where(has_e, p[np.maximum(e0, 0)], 1.0)
+            Kp = np.where(kp >= 0, p[np.maximum(kp, 0)], 0.0)
+            E = E0 + Kp * xp
+            hit = _first_hit(has_e & (E <= _SLACK_E * np.abs(E0)))
+            if hit is not None:
+                c = cs[hit[1]]
+                found.append((hit[0], RangeViolation("bulk_modulus", c.path, c.owner, float(xp[hit]), float(E[hit]),
+                                                     c.state)))
+            limit = np.where(pv >= 0, p[np.maximum(pv, 0)], 0.0)
+            below = xp < limit - _SLACK * nom
+            hit = _first_hit(below & (pv >= 0))
+            if hit is not None:
+                c = cs[hit[1]]
+                found.append((hit[0], RangeViolation("pressure", c.path, c.owner, float(xp[hit]), float(limit[hit[1]]),
+                                                     c.state)))
+            hit = _first_hit(below & (pv < 0))
+            if hit is not None:
+                c = cs[hit[1]]
+                vacuum = (hit[0], RangeViolation("vacuum", c.path, c.owner, float(xp[hit]), 0.0, c.state))
+    error = min(found, key=lambda rv: rv[0]) if found else None
+    return error, vacuum
+
+
+def trajectory_in_range(system: System, xs: np.ndarray, xn: np.ndarray, p: np.ndarray) -> bool:
+    """Quick pass of :func:`trajectory_violations` on scaled states ``xs`` (``x = xs*xn``): True
+    when every state is finite and every pressure state stays above its bulk-modulus root and its
+    fluid's limit (vapour pressure or vacuum). One min/max reduction over the trajectory; False
+    means "look closer", not necessarily a violation."""
+    if not xs.size:
+        return True
+    lo, hi = xs.min(axis=0), xs.max(axis=0)
+    if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))):
+        return False
+    cs, col, e0, kp, pv, nom = _state_check_arrays(system)
+    if not cs:
+        return True
+    has_e = e0 >= 0
+    E0 = np.where(has_e, p[np.maximum(e0, 0)], 1.0)
+    Kp = np.where(kp >= 0, p[np.maximum(kp, 0)], 0.0)
+    if np.any(has_e & (Kp < 0)):
+        return False
+    with np.errstate(divide="ignore", invalid="ignore"):
+        root = np.where(Kp > 0, (_SLACK_E * np.abs(E0) - E0) / Kp, np.where(E0 > _SLACK_E * np.abs(E0), -np.inf, np.inf))
+    root = np.where(has_e, root, -np.inf)
+    limit = np.where(pv >= 0, p[np.maximum(pv, 0)], 0.0) - _SLACK * nom
+    low = lo[col] * xn[col]
+    return bool(np.all(low > root) and np.all(low >= limit))

@@ -12,7 +12,23 @@ import numpy as np
 
 from ..system import System
 
-__all__ = ["ScaledProblem", "FastCall", "Hoisted"]
+__all__ = ["ScaledProblem", "FastCall", "Hoisted", "NEWTON_RTOL", "newton_scale"]
+
+#: Relative accuracy to which the implicit integrators' Newton iteration is always solved, however
+#: loose ``rtol`` is. The models' smooth kernels are narrow in absolute terms (an orifice's laminar
+#: transition ``dp_t`` is ~0.6 Pa at 3e-5 m^2, kernel widths ~1e-6 m), while the Newton test scales
+#: with ``rtol*|p|`` (370 Pa at rtol=1e-3 and 15 bar). A corrector left that far off lies across the
+#: kernel, where the reused Jacobian is wrong by several times; the stiff mode (lambda ~ -1e8..-1e9
+#: 1/s) then chatters step to step with an amplitude ~ the Newton slack, the error test sees that
+#: chatter at the tolerance level and the step size sticks at ~1e-8 s (clutch_actuation at rtol 1e-3:
+#: 15M steps). 1e-8*|p| keeps the corrector inside the linear part of every kernel; ``rtol`` still
+#: governs the error test. Above ~1e-7 the chatter returns, far below it Newton fails to converge.
+NEWTON_RTOL = 1e-8
+
+
+def newton_scale(rtol: float) -> float:
+    """Factor (<= 1) on an integrator's Newton tolerance so it is no looser than ``NEWTON_RTOL``."""
+    return min(1.0, NEWTON_RTOL / rtol)
 
 
 class FastCall:

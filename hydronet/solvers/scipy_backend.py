@@ -3,13 +3,32 @@ from __future__ import annotations
 
 import numpy as np
 import scipy.sparse as sps
-from scipy.integrate import solve_ivp
+from scipy.integrate import BDF, Radau, solve_ivp
 
-from .problem import FastCall, ScaledProblem
+from .casadi_backend import FailureReport, _Failure
+from .problem import FastCall, ScaledProblem, newton_scale
 
 __all__ = ["ScipyBackend"]
 
-_METHOD = {"bdf": "BDF", "radau": "Radau", "lsoda": "LSODA"}
+
+
+def _tight_newton(base: type) -> type:
+    """``base`` (scipy BDF or Radau) with its Newton tolerance no looser than ``NEWTON_RTOL`` allows.
+
+    scipy sets ``newton_tol = max(10*EPS/rtol, min(0.03, sqrt(rtol)))`` relative to ``rtol*|y|``:
+    0.03*rtol at rtol=1e-3, the corrector slack that makes the step size collapse on narrow kernels;
+    capped like CVODES' coefficient (0.1, scaled by ``newton_scale``).
+    """
+    class Solver(base):
+        def __init__(self, *args, **kwargs):
+            super().__init__(*args, **kwargs)
+            self.newton_tol = max(min(self.newton_tol, 0.1 * newton_scale(self.rtol)),
+                                  10 * np.finfo(float).eps / self.rtol)
+    Solver.__name__ = base.__name__
+    return Solver
+
+
+_METHOD = {"bdf": _tight_newton(BDF), "radau": _tight_newton(Radau), "lsoda": "LSODA"}
 
 
 class ScipyBackend:
@@ -35,8 +54,11 @@ class ScipyBackend:
         self.found: list[tuple[str, float]] = []
         self.has_z = False
         self.stopped_at: float | None = None
-        #: when set, ``on_time(t)`` is called at every right-hand-side evaluation (progress)
+        #: when set, ``on_time(t, xs)`` is called at every right-hand-side evaluation (progress,
+        #: work budget); a true return value stops the integration (``stopped`` is then set)
         self.on_time = None
+        self.stopped: tuple[float, np.ndarray] | None = None
+        self._message = ""
 
     def _set_pu(self, p: np.ndarray, u: np.ndarray) -> None:
         w = self._hoisted.w(p)
@@ -48,8 +70,9 @@ class ScipyBackend:
             self._y.set(3, u)
 
     def _fun(self, t: float, xs: np.ndarray) -> np.ndarray:
-        if self.on_time is not None:
-            self.on_time(t)
+        if self.on_time is not None and self.on_time(t, xs):
+            self.stopped = (t, np.array(xs, dtype=float))
+            raise _Stop
         return self._rhs(t, xs)[0].copy()
 
     def _jacobian(self, t: float, xs: np.ndarray):
@@ -77,16 +100,31 @@ class ScipyBackend:
               "t_eval": t_out, "events": self._event_functions() or None}
         if self.max_step:
             kw["max_step"] = self.max_step
-        sol = solve_ivp(self._fun, (ta, tb), xs0, **kw)
+        self.stopped = None
+        try:
+            sol = solve_ivp(self._fun, (ta, tb), xs0, **kw)
+        except _Stop:
+            raise _Failure("stopped by the work budget", self.stopped[0], "budget") from None
         for k in ("nfev", "njev", "nlu"):
             self.stats[k] = self.stats.get(k, 0) + float(getattr(sol, k, 0))
         if sol.t_events is not None:
             for ev, times in zip(self.events, sol.t_events):
                 self.found.extend((ev.path, float(t)) for t in times)
         if sol.status == -1:
-            from .casadi_backend import _Failure
-            raise _Failure(f"{self.method}: {sol.message}", float(sol.t[-1]) if len(sol.t) else ta)
+            self._message = f"{getattr(self.method, '__name__', self.method)}: {sol.message}"
+            raise _Failure(self._message, float(sol.t[-1]) if len(sol.t) else ta)
         xs = sol.y.T
         if sol.status == 1:  # terminal event: output stops there
             self.stopped_at = float(sol.t_events and max((t[-1] for t in sol.t_events if len(t)), default=tb))
         return xs, np.zeros((len(xs), self.prob.system.nz))
+
+    def diagnose(self, ta: float, tb: float, t_out: np.ndarray, xs0: np.ndarray, zs0: np.ndarray,
+                 p: np.ndarray, u: np.ndarray) -> FailureReport:
+        """The failure of the last call (scipy reports its time itself)."""
+        low = self._message.lower()
+        kind = "error_test" if "step size" in low else "other"
+        return FailureReport(kind, None, None, self._message, 0)
+
+
+class _Stop(Exception):
+    """Raised inside the right-hand side to stop ``solve_ivp`` (work budget)."""

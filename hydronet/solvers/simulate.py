@@ -12,7 +12,10 @@ from ..result import Result
 from ..system import System
 from ..util import suggest
 from .casadi_backend import CasadiBackend, _Failure
+from .guards import (DEFAULT_MAX_STEPS, RHS_PER_STEP, Budget, check_arguments, check_system, diagnose,
+                     fastest_mode, format_state, result_violations, start_violation)
 from .initialization import steady_state
+from .operating_range import trajectory_in_range
 from .problem import ScaledProblem, Trajectory
 from .scipy_backend import ScipyBackend
 
@@ -96,7 +99,8 @@ def simulate(system: System, t_end: float, *, solver: str = "cvodes", rtol: floa
              params: dict[str, float] | None = None, start: dict[str, float] | None = None,
              inputs: dict[str, float] | None = None, t_start: float = 0.0, n_points: int = 501,
              t_eval: np.ndarray | None = None, init: str = "start", events: list[Event] | None = None,
-             max_step: float | None = None, progress: bool = False) -> Result:
+             max_step: float | None = None, progress: bool = False, max_steps: int = DEFAULT_MAX_STEPS,
+             max_wall: float | None = None) -> Result:
     """Simulate a compiled system from ``t_start`` to ``t_end``.
 
     Parameters
@@ -108,20 +112,30 @@ def simulate(system: System, t_end: float, *, solver: str = "cvodes", rtol: floa
     solver : {"cvodes", "idas", "bdf", "radau", "lsoda"}
         CasADi SUNDIALS (default) or scipy ``solve_ivp`` methods.
     rtol, atol : float
-        Relative tolerance; absolute tolerance on states scaled by their nominal values.
+        Relative tolerance; absolute tolerance on states scaled by their nominal values (above
+        1e-3 a ``HydronetWarning``: each step may then err by 0.1 % of a state's scale).
     params, start, inputs : dict, optional
         Overrides by path: parameter values (no recompilation), state start values, constant
-        values of external inputs.
+        values of external inputs; all finite numbers.
     t_start, n_points, t_eval : float, int, array, optional
-        Output grid: ``n_points`` equidistant points, or the explicit sorted array ``t_eval``.
+        Output grid: ``n_points`` (an integer >= 2) equidistant points, or the explicit sorted
+        array ``t_eval`` of finite times.
     init : {"start", "steady"}
         Start from the start values, or from the steady state at ``t_start``.
     events : list of Event, optional
         State events (scipy solvers); found times are in ``Result.events``.
     max_step : float, optional
-        Largest step [s].
+        Largest step [s], finite and > 0.
     progress : bool
         Show a progress bar when the run lasts more than a second.
+    max_steps : int
+        Work budget: integrator steps of the whole run (default 5e6; the scipy solvers count
+        right-hand-side evaluations, four per step). Each CVODES output interval gets its share
+        (``max_num_steps``, at least 2000); an interval that needs more is integrated again
+        watched, against the total.
+    max_wall : float, optional
+        Wall-time budget [s] (default None: no limit). When set, the integrator is watched (one
+        Python call per step, as with ``progress``) and stops as soon as it is spent.
 
     Returns
     -------
@@ -129,16 +143,24 @@ def simulate(system: System, t_end: float, *, solver: str = "cvodes", rtol: floa
 
     Raises
     ------
+    ModelError
+        ``system`` is not a compiled System (an uncompiled Circuit: compile it first).
+    ParameterError, UnknownPathError
+        A bad argument (named), a NaN/inf value, an unknown event path.
+    InitializationError
+        The start is not physical (non-finite, below vacuum or the vapour pressure, zero bulk modulus).
     SolverError
-        The integrator failed; carries the time reached and the state there.
+        The integrator failed or the budget was spent: carries the time reached and the state
+        there, and the message names the likely cause; or the result is not physical
+        (non-finite, zero bulk modulus, below the vapour pressure), naming the variable, its
+        component and the time. Below vacuum without a vapour pressure: ``CavitationWarning``.
     """
+    check_system(system)
     if solver not in SOLVERS:
         raise ParameterError(f"unknown solver '{solver}'{suggest(solver, SOLVERS)}; choose one of {', '.join(SOLVERS)}")
-    if not (np.isfinite(t_end) and t_end > t_start):
-        raise ParameterError(f"t_end must be a finite time after t_start={t_start}, got {t_end!r}")
-    for name, tol in (("rtol", rtol), ("atol", atol)):
-        if not tol > 0:
-            raise ParameterError(f"{name} must be > 0, got {tol!r}")
+    t_start, t_end = check_arguments(system, t_end, t_start=t_start, rtol=rtol, atol=atol, n_points=n_points,
+                                     t_eval=t_eval, max_step=max_step, start=start, inputs=inputs, params=params,
+                                     events=events, max_steps=max_steps, max_wall=max_wall)
     if events and solver not in ("bdf", "radau", "lsoda"):
         raise ParameterError(f"state events need a scipy solver (bdf, radau, lsoda), not '{solver}'")
     if init not in ("start", "steady"):
@@ -160,26 +182,37 @@ def simulate(system: System, t_end: float, *, solver: str = "cvodes", rtol: floa
         x0, z0 = system.x_start(params, start), system.z_guess(start)
     xs0 = x0 / prob.xn
     zs0 = prob.solve_z(t_start, xs0, p, u, z0 / prob.zn)
+    h = prob.hoisted()
+    y0 = np.array(h.out(t_start, xs0, zs0, h.w(p), u), dtype=float).ravel()
+    start_violation(system, x0, zs0 * prob.zn, p, y0, t_start, steady=init == "steady")
 
-    if system.nx == 0:
-        backend = _Stateless(system)       # nothing to integrate: outputs are functions of t and u
-    elif solver in ("cvodes", "idas"):
-        backend = CasadiBackend(prob, solver, rtol, atol, max_step)
-    else:
-        backend = ScipyBackend(prob, solver, rtol, atol, max_step, events)
     bps = [b for b in system.breakpoints(p) if t_start < b < t_end]
     blocks = _SampledBlocks(system, t_start, t_end)
     if blocks and t_eval is None:
         grid = blocks.grid()   # one output per communication point keeps one cached integrator
     edges = sorted(set([t_start] + bps + blocks.times() + [t_end]))
+    budget = Budget(max_steps, max_wall, t_start, t_end)
+    cap = budget.cap(np.union1d(grid, edges))
+    coarse = cap >= budget.max_steps      # one interval may take the whole budget: watch it from the start
+    if coarse:
+        cap = 2 * budget.max_steps         # the watch stops first, with the time and state reached
+    if system.nx == 0:
+        backend = _Stateless(system)       # nothing to integrate: outputs are functions of t and u
+    elif solver in ("cvodes", "idas"):
+        backend = CasadiBackend(prob, solver, rtol, atol, max_step, max_num_steps=cap)
+    else:
+        backend = ScipyBackend(prob, solver, rtol, atol, max_step, events)
+        budget.per_step = RHS_PER_STEP
     bar = _Progress(progress, t_start, t_end)
     if progress:
-        backend.on_time = bar.update      # called at each step; never changes the steps taken
+        budget.progress = bar.update      # called at each step; never changes the steps taken
+    watched = progress or coarse or max_wall is not None or isinstance(backend, ScipyBackend)
+    if watched:
+        backend.on_time = budget
     first = grid[0] == t_start
     rows = _Rows(len(grid), system.nx, system.nz, len(system.inputs))
     xs, zs = xs0, zs0
     wall = _time.perf_counter()
-    stopped = False
     try:
         blocks.begin(t_start)
         if blocks:
@@ -190,40 +223,109 @@ def simulate(system: System, t_end: float, *, solver: str = "cvodes", rtol: floa
             if blocks and ta > t_start:
                 u = blocks.exchange(ta, prob, xs, zs, p, u)
             blocks.advance(ta, tb - ta)
-            for ca_, cb in ((ta, tb),):      # the integrator runs each segment in one call
-                inside = grid[(grid > ca_) & (grid <= cb)]
-                pts = inside if len(inside) and inside[-1] == cb else np.append(inside, cb)
-                try:
-                    xo, zo = backend.run(ca_, cb, pts, xs, zs, p, u)
-                except _Failure as exc:
-                    bar.close()
-                    t_fail, xs_fail = _locate_failure(backend, ca_, cb, xs, zs, p, u, exc.t)
-                    state = {s: float(v) for s, v in zip(system.states, xs_fail * prob.xn)}
-                    raise SolverError(f"{system.name}: solver {solver} failed at t = {t_fail:.6g} s (in the "
-                                      f"segment {ca_:g} .. {cb:g} s); state there: " +
-                                      ", ".join(f"{k} = {v:.4g}" for k, v in state.items()) +
-                                      f". Solver message: {_last_line(str(exc))}", t_fail, state) from None
-                keep = min(len(inside), len(xo))       # pts is inside, or inside and the segment end
-                rows.add(pts[:keep], xo[:keep], zo[:keep], u)
-                xs, zs = xo[-1].copy(), zo[-1].copy() if len(zo) else zs
-                bar.update(cb)
-                if getattr(backend, "stopped_at", None) is not None:
-                    stopped = True
-                    break
-            if stopped:
-                break
+            inside = grid[(grid > ta) & (grid <= tb)]
+            pts = inside if len(inside) and inside[-1] == tb else np.append(inside, tb)
+            before = _steps(backend)
+            try:
+                xo, zo = _run_segment(backend, budget, cap, ta, tb, pts, xs, zs, p, u)
+            except _Failure as exc:
+                bar.close()
+                raise _solver_error(system, prob, backend, solver, exc, budget, ta, tb, pts, xs, zs, p, u) from None
+            budget.add(_steps(backend) - before)
+            keep = min(len(inside), len(xo))       # pts is inside, or inside and the segment end
+            rows.add(pts[:keep], xo[:keep], zo[:keep], u)
+            xs, zs = xo[-1].copy(), zo[-1].copy() if len(zo) else zs
+            bar.update(tb)
+            if getattr(backend, "stopped_at", None) is not None:
+                break                              # a terminal event ended the run
+            if tb < t_end and budget.spent():
+                bar.close()
+                raise _budget_error(system, prob, solver, budget, tb, xs, p, u)
     finally:
         blocks.end()
         bar.close(float(rows.t[rows.k - 1]) if rows.k else None)
     t, xs_all, zs_all, u_all = rows.arrays()
+    has_z = backend.has_z or not system.nz
+    _check_result(system, prob, t, xs_all, zs_all if has_z else None, p, u_all, zs)
     # tear variables the integrator did not return are solved, with the outputs, when first read
-    source = Trajectory(prob, t, xs_all, zs_all if (backend.has_z or not system.nz) else None, p, u_all, zs0)
+    source = Trajectory(prob, t, xs_all, zs_all if has_z else None, p, u_all, zs0)
     stats = dict(backend.stats)
     stats["wall_time"] = _time.perf_counter() - wall
     stats["segments"] = len(edges) - 1
     found = getattr(backend, "found", [])
     return Result(t, list(system.outputs), None, dict(system.units), list(system.states), solver, stats,
                   found, dict(zip(system.parameters, p)), system.name, source=source)
+
+
+def _steps(backend) -> float:
+    st = backend.stats
+    return float(st.get("nsteps", st.get("nfev", 0.0) / RHS_PER_STEP))
+
+
+def _run_segment(backend, budget: Budget, cap: int, ta: float, tb: float, pts: np.ndarray, xs, zs, p, u):
+    """One segment; when an output interval needs more than its share ``cap`` of the step budget,
+    the segment is integrated again watched, with the rest of the budget for any interval."""
+    try:
+        return backend.run(ta, tb, pts, xs, zs, p, u)
+    except _Failure as exc:
+        if not isinstance(backend, CasadiBackend) or exc.kind == "budget" or cap > budget.max_steps:
+            raise
+        report = backend.diagnose(ta, tb, pts, xs, zs, p, u)
+        if report.kind != "steps":
+            exc.report = report
+            raise
+    again = CasadiBackend(backend.prob, backend.solver, backend.opts["reltol"], backend.opts["abstol"],
+                          backend.max_step, {k: v for k, v in backend.opts.items()
+                                             if k not in ("abstol", "reltol", "max_num_steps", "show_eval_warnings")},
+                          max_num_steps=2 * budget.max_steps)
+    again.stats = backend.stats
+    again.on_time = budget
+    try:
+        return again.run(ta, tb, pts, xs, zs, p, u)
+    except _Failure as exc:
+        exc.backend = again
+        raise
+
+
+def _solver_error(system: System, prob: ScaledProblem, backend, solver: str, exc: _Failure, budget: Budget,
+                  ta: float, tb: float, pts: np.ndarray, xs, zs, p, u) -> SolverError:
+    """The SolverError of a failed segment: real time and state of the failure and its likely cause."""
+    backend = getattr(exc, "backend", backend)
+    if exc.kind == "budget" and backend.stopped is not None:
+        t_fail, xs_fail = backend.stopped
+        return _budget_error(system, prob, solver, budget, t_fail, xs_fail, p, u, segment=(ta, tb))
+    report = getattr(exc, "report", None) or backend.diagnose(ta, tb, pts, xs, zs, p, u)
+    t_hint = exc.t if exc.t > ta else report.t
+    t_fail, xs_fail = _locate_failure(backend, ta, tb, pts, xs, zs, p, u, t_hint)
+    cause = diagnose(report, prob, t_fail, xs_fail, p, u, np.concatenate([[ta], pts]), budget)
+    state = {s: float(v) for s, v in zip(system.states, xs_fail * prob.xn)}
+    return SolverError(f"{system.name}: solver {solver} failed at t = {t_fail:.6g} s (in the segment {ta:g} .. "
+                       f"{tb:g} s); state there: {format_state(state)}. Likely cause: {cause or 'unknown'}. "
+                       f"Solver message: {_last_line(report.text or str(exc))}", t_fail, state)
+
+
+def _budget_error(system: System, prob: ScaledProblem, solver: str, budget: Budget, t: float, xs, p, u,
+                  segment: tuple[float, float] | None = None) -> SolverError:
+    state = {s: float(v) for s, v in zip(system.states, np.asarray(xs) * prob.xn)}
+    mode = fastest_mode(prob, t, np.asarray(xs, dtype=float), p, u)
+    return SolverError(f"{system.name}: solver {solver} stopped at t = {t:.6g} s of {budget.t0:g} .. {budget.t1:g} s: "
+                       f"{budget.describe(t)}. State there: {format_state(state)}" + (f". Likely cause: {mode}" if mode else ""),
+                       t, state)
+
+
+def _check_result(system: System, prob: ScaledProblem, t, xs_all, zs_all, p, u_all, zs_last) -> None:
+    """Physical-range guard: every state at every point, every output at the end."""
+    if not len(t):
+        return
+    quick = trajectory_in_range(system, xs_all, prob.xn, p)
+    x = xs_all[-1:] * prob.xn if quick else xs_all * prob.xn
+    if system.nz and zs_all is None:
+        z_end = prob.solve_z(float(t[-1]), xs_all[-1], p, u_all[-1], zs_last)
+    else:
+        z_end = zs_all[-1] if system.nz else np.zeros(0)
+    h = prob.hoisted()
+    y_end = np.array(h.out(float(t[-1]), xs_all[-1], z_end, h.w(p), u_all[-1]), dtype=float).ravel()
+    result_violations(system, t, x, p, (x[-1], z_end * prob.zn, y_end), quick=quick)
 
 
 class _Rows:
@@ -315,24 +417,42 @@ class _SampledBlocks:
             c.end()
 
 
-def _locate_failure(backend, ta: float, tb: float, xs, zs, p, u, hint: float) -> tuple[float, np.ndarray]:
-    """Time and state of an integrator failure, found by halving the remaining interval.
+def _locate_failure(backend, ta: float, tb: float, pts: np.ndarray, xs, zs, p, u,
+                    hint: float | None) -> tuple[float, np.ndarray]:
+    """Time and state of an integrator failure in the segment ``ta .. tb``; never past ``tb``.
 
-    SUNDIALS reports the failure time only on stderr; a dozen short restarts recover it to
-    about 1e-3 of the segment length.
+    With the failure time ``hint`` (reported by the solver) the state is integrated up to just
+    before it, on the segment's own output points (the same work per interval). Without one, or
+    when that fails too, a bounded bisection (at most 12 restarts) finds the latest time reached.
     """
-    if hint > ta:
-        return hint, xs
-    step = (tb - ta) / 2
-    t = ta
-    while step > 1e-3 * (tb - ta):
+    def reach(t: float):
+        inner = pts[pts < t]
+        xo, zo = backend.run(ta, t, np.append(inner, t), xs, zs, p, u, **_uncached(backend))
+        return xo[-1].copy(), (zo[-1].copy() if zo.shape[1] else zs)
+
+    if hint is not None and ta < hint <= tb:
+        prev = float(pts[pts < hint][-1]) if np.any(pts < hint) else ta
+        target = prev + 0.999 * (hint - prev)
+        if target > ta:
+            try:
+                return hint, reach(target)[0]
+            except _Failure:
+                pass
+    lo, hi, x_lo = ta, min(hint, tb) if hint is not None and hint > ta else tb, xs
+    for _ in range(12):
+        mid = lo + (hi - lo) / 2
+        if mid <= lo:
+            break
         try:
-            xo, zo = backend.run(t, t + step, np.array([t + step]), xs, zs, p, u)
-            t, xs = t + step, xo[-1].copy()
-            zs = zo[-1].copy() if len(zo[-1]) else zs
+            x_lo = reach(mid)[0]
+            lo = mid
         except _Failure:
-            step /= 2
-    return t + step, xs
+            hi = mid
+    return (hint if hint is not None and hint > ta else lo), x_lo
+
+
+def _uncached(backend) -> dict:
+    return {"cached": False} if isinstance(backend, CasadiBackend) else {}
 
 
 def _last_line(message: str) -> str:
@@ -346,12 +466,7 @@ def _problem(system: System) -> ScaledProblem:
 
 def _grid(t0: float, t1: float, n: int, t_eval) -> np.ndarray:
     if t_eval is None:
-        if n < 2:
-            raise ParameterError(f"n_points must be >= 2, got {n}")
-        return np.linspace(t0, t1, n)
-    g = np.asarray(t_eval, dtype=float)
-    if g.ndim != 1 or len(g) < 1 or np.any(np.diff(g) <= 0) or g[0] < t0 or g[-1] > t1:
-        raise ParameterError(f"t_eval must be strictly increasing inside [{t0}, {t1}]")
-    return g
+        return np.linspace(t0, t1, int(n))
+    return np.asarray(t_eval, dtype=float)      # checked by check_arguments
 
 
