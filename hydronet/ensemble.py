@@ -41,7 +41,7 @@ import numpy as np
 
 from .errors import ParameterError
 from .result import Result
-from .util import suggest
+from .util import save_figure, suggest
 
 __all__ = ["simulate_many", "Ensemble", "CaseError", "Metric", "parse_metric", "PROCESS_MIN_SECONDS"]
 
@@ -340,7 +340,7 @@ class Ensemble:
         ax.set_title(f"{self.name}: {len(good)} runs" + (f" ({n_bad} failed)" if n_bad else ""))
         fig.tight_layout()
         if file is not None:
-            fig.savefig(file, dpi=120)
+            save_figure(fig, file, f"the fan plot of {self.name}")
         return fig
 
 

@@ -7,7 +7,7 @@ from typing import Any
 import numpy as np
 
 from .errors import FileError, UnknownPathError
-from .util import suggest
+from .util import atomic_write, save_figure, suggest
 
 __all__ = ["Result"]
 
@@ -116,14 +116,8 @@ class Result:
         header = ["time [s]"] + [f"{p} [{self.units.get(p, '')}]" for p in cols]
         data = np.column_stack([self.t] + [self[p] for p in cols])
         path = Path(path)
-        if path.is_dir():
-            raise FileError(f"result of {self.name}: cannot write the CSV to {path}: it is a directory; give a "
-                            "file name such as results.csv")
-        try:
-            np.savetxt(path, data, delimiter=",", header=",".join(header), comments="", fmt="%.10g")
-        except OSError as exc:
-            raise FileError(f"result of {self.name}: cannot write the CSV to {path}: "
-                            f"{exc.strerror or exc}") from exc
+        with atomic_write(path, "the CSV") as tmp:      # results of one system: the path says which
+            np.savetxt(tmp, data, delimiter=",", header=",".join(header), comments="", fmt="%.10g")
         return path
 
     def plot(self, *paths: str, ax: Any = None, file: str | Path | None = None, scale: dict | None = None):
@@ -142,8 +136,8 @@ class Result:
         """
         import matplotlib
         if file is not None:
-            if Path(file).is_dir():
-                raise FileError(f"result of {self.name}: cannot save the plot to {file}: it is a directory; give a "
+            if Path(file).is_dir():      # refuse before drawing
+                raise FileError(f"cannot write the plot of result {self.name} to {file}: it is a directory; give a "
                                 "file name such as plot.png")
             matplotlib.use("Agg")
         import matplotlib.pyplot as plt
@@ -170,9 +164,5 @@ class Result:
         fig.suptitle(self.name)
         fig.tight_layout()
         if file is not None:
-            try:
-                fig.savefig(file, dpi=120)
-            except OSError as exc:
-                raise FileError(f"result of {self.name}: cannot save the plot to {file}: "
-                                f"{exc.strerror or exc}") from exc
+            save_figure(fig, file, f"the plot of result {self.name}")
         return fig

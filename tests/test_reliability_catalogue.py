@@ -457,8 +457,8 @@ CLI_CASES = [
     ("n_points_one", ["simulate", "demo_pump_volume", "--n-points", "1"], r"--n-points must be >= 2.*got 1"),
     ("csv_is_a_directory", ["simulate", "demo_pump_volume", "--n-points", "3", "--csv", "{tmp}"],
      r"cannot write the CSV to .*: it is a directory"),
-    ("csv_in_missing_folder", ["simulate", "demo_pump_volume", "--n-points", "3", "--csv", "{tmp}/no/x.csv"],
-     r"cannot write the CSV to .*No such file"),
+    ("csv_below_a_file", ["simulate", "demo_pump_volume", "--n-points", "3", "--csv", "{tmp}/conftest.py/x.csv"],
+     r"cannot write the CSV to .*conftest\.py/x\.csv.*(Not a directory|File exists)"),
     ("output_unknown", ["simulate", "demo_pump_volume", "--n-points", "3", "--output", "vol.pp"],
      r"no variable 'vol\.pp'.*did you mean: vol\.port\.p"),
     ("set_not_a_number", ["simulate", "demo_pump_volume", "--set", "orifice.A=big"], r"'big' is not a number"),
@@ -472,6 +472,7 @@ CLI_CASES = [
 @pytest.mark.parametrize("argv, pattern", [pytest.param(a, p, id=i) for i, a, p in CLI_CASES])
 def test_cli_catalogue(argv, pattern, tmp_path, capsys):
     from hydronet.cli import main
+    (tmp_path / "conftest.py").write_text("# a file, not a folder\n")
     code = main([a.replace("{tmp}", str(tmp_path)) for a in argv])
     err = capsys.readouterr().err
     lines = err.strip().splitlines()

@@ -29,6 +29,7 @@ from typing import Any
 import numpy as np
 
 from ..cli import _assignments, build_circuit, command, parse_options, register
+from ..util import atomic_write
 
 __all__ = ["parse_range"]
 
@@ -137,7 +138,7 @@ def _connect_dask(address: str):
 def _write_map_csv(file: Path, smap: Any) -> None:
     import csv
     grids = np.meshgrid(*[v for _, v in smap.axes], indexing="ij")
-    with open(file, "w", newline="") as fh:
+    with atomic_write(file, "the stability map CSV") as tmp, open(tmp, "w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow([p for p, _ in smap.axes] + ["max_real", "frequency", "damping", "stable", "dominant_state"]
                    + smap.state_names)
@@ -151,7 +152,7 @@ def _write_map_csv(file: Path, smap: Any) -> None:
 def _write_ensemble_csv(file: Path, names: list[str], grid: list[dict[str, float]], metric_names: list[str],
                         values: np.ndarray, ens: Any) -> None:
     import csv
-    with open(file, "w", newline="") as fh:
+    with atomic_write(file, "the ensemble CSV") as tmp, open(tmp, "w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(["case"] + names + metric_names + ["ok", "error"])
         for i, case in enumerate(grid):
@@ -315,8 +316,9 @@ def _bode(args: argparse.Namespace) -> int:
     print(f"  at {freqs[-1]:.4g} Hz: |G| = {b.magnitude[-1]:.6g}, phase {b.phase_deg[-1]:.2f} deg")
     if args.csv:
         data = np.column_stack([freqs, b.magnitude, b.magnitude_db, b.phase_deg, b.response.real, b.response.imag])
-        np.savetxt(args.csv, data, delimiter=",", header="f_Hz,magnitude,magnitude_dB,phase_deg,real,imag",
-                   comments="", fmt="%.10g")
+        with atomic_write(args.csv, "the frequency response CSV") as tmp:
+            np.savetxt(tmp, data, delimiter=",", header="f_Hz,magnitude,magnitude_dB,phase_deg,real,imag",
+                       comments="", fmt="%.10g")
         print(f"wrote {args.csv}")
     if args.plot:
         b.plot(args.plot)

@@ -21,7 +21,7 @@ import numpy as np
 from ..errors import ParameterError, UnknownPathError
 from ..solvers.initialization import OperatingPoint, steady_state
 from ..solvers.simulate import simulate
-from ..util import suggest
+from ..util import save_figure, suggest
 from .linearize import LinearModel, check_paths, linearize
 
 __all__ = ["Bode", "bode", "ForcedResponse", "forced_response", "fit_harmonic", "compare_responses"]
@@ -92,7 +92,7 @@ class Bode:
             a.legend(fontsize=8)
         fig.tight_layout()
         if file is not None:
-            fig.savefig(file, dpi=120)
+            save_figure(fig, file, "the Bode plot")
         return fig
 
 

@@ -28,6 +28,7 @@ import numpy as np
 
 from ..errors import HydronetError, ParameterError
 from ..parallel import run_tasks
+from ..util import save_figure
 from ..solvers.initialization import OperatingPoint
 from .continuation import _kind_of, _with_value, follow_branches
 
@@ -208,7 +209,7 @@ class StabilityMap:
         ax.set_title("stability map (black: max Re(lambda) = 0)")
         fig.tight_layout()
         if file is not None:
-            fig.savefig(file, dpi=120)
+            save_figure(fig, file, "the stability map plot")
         return fig
 
 
@@ -289,7 +290,7 @@ def _run_block(system: Any, task: _BlockTask) -> list[_LineResult]:
     """Continuation, linearization and eigenvalues of every point of a block of lines, batched."""
     from .linearize import dominant_modes, state_matrices
     t0 = _time.perf_counter()
-    L, n, nx = len(task.indices), len(task.values), system.nx
+    L, n = len(task.indices), len(task.values)
     bs = follow_branches(system, task.follow, task.values, task.lines, start=task.start, hold=task.hold)
     mr, fr, dm = (np.full((L, n), np.nan) for _ in range(3))
     dom_i = np.full((L, n), -1, dtype=int)

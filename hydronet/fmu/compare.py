@@ -141,27 +141,9 @@ def _plot(path: Path, time: np.ndarray, native: dict[str, np.ndarray], fmu: dict
             ax.legend(fontsize=7)
     fig.supxlabel("time [s]", fontsize=9)
     fig.tight_layout()
-    import os
-    import tempfile
-
+    from ..util import save_figure
     from .errors import FMUFileError
-    if path.is_dir():
-        raise FMUFileError(f"cannot write the comparison plot to {path}: it is a folder; give a file name "
-                           f"such as {path / 'compare.png'}")
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp_name = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=path.suffix or ".png", dir=path.parent)
-    except OSError as exc:
-        raise FMUFileError(f"cannot write the comparison plot to {path}: the folder is not writable "
-                           f"({exc.strerror or exc}); choose a writable folder") from None
-    os.close(fd)
-    try:
-        fig.savefig(tmp_name, dpi=110, format=(path.suffix.lstrip(".") or "png"))
-        os.replace(tmp_name, path)
-    except BaseException:
-        Path(tmp_name).unlink(missing_ok=True)
-        raise
-    return path
+    return save_figure(fig, path, "the comparison plot", dpi=110, error=FMUFileError)
 
 
 def compare(circuit_or_system: Any, fmu_path: str | PathLike, *, t_end: float, rtol: float = 1e-6,
