@@ -29,6 +29,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import hydronet as hn  # noqa: E402
+from hydronet.solvers.problem import newton_scale  # noqa: E402
 from bench_engine import P as PCV, pcv_circuit  # noqa: E402
 from bench_scaling import chain  # noqa: E402
 
@@ -57,7 +58,9 @@ def raw_cvodes(system: hn.System, t_end: float, grid: np.ndarray):
     u = ca.DM(system.u_default)
     ode = system.f_ode(t, xs * ca.DM(xn), ca.SX(0, 1), par, u) / ca.DM(xn)
     dae = {"x": xs, "p": par, "t": t, "ode": ode}
-    opts = {"abstol": ATOL, "reltol": RTOL, "max_num_steps": 200000, "show_eval_warnings": False}
+    # the same SUNDIALS options as simulate (including its Newton tolerance, solvers.problem.NEWTON_RTOL)
+    opts = {"abstol": ATOL, "reltol": RTOL, "max_num_steps": 200000, "show_eval_warnings": False,
+            "nonlin_conv_coeff": 0.1 * newton_scale(RTOL)}
     edges = [0.0] + [b for b in system.breakpoints() if 0.0 < b < t_end] + [t_end]
     segs = []
     for ta, tb in zip(edges[:-1], edges[1:]):
