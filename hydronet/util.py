@@ -53,6 +53,7 @@ def atomic_write(path: str | PathLike, what: str, error: type | None = None) -> 
     tmp = Path(tmp_name)
     try:
         yield tmp
+        os.chmod(tmp, 0o644)      # mkstemp makes 0600; results are ordinary files (as FMU export writes them)
         os.replace(tmp, target)
     except OSError as exc:
         tmp.unlink(missing_ok=True)
@@ -70,3 +71,4 @@ def save_figure(fig: Any, file: str | PathLike, what: str, dpi: int = 120, error
     with atomic_write(target, what, error) as tmp:
         fig.savefig(tmp, dpi=dpi, format=target.suffix.lstrip(".").lower() or "png")
     return target
+

@@ -35,3 +35,10 @@ def test_a_folder_or_a_file_as_parent_is_a_file_error_naming_the_path(tmp_path):
     with pytest.raises(FileError, match=r"a_file/out\.csv"):
         with atomic_write(tmp_path / "a_file" / "out.csv", "the test file"):
             pass
+
+
+def test_written_files_have_ordinary_permissions(tmp_path):
+    target = tmp_path / "r.csv"
+    with atomic_write(target, "the test file") as tmp:
+        tmp.write_text("x\n")
+    assert target.stat().st_mode & 0o777 == 0o644
