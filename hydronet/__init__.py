@@ -4,6 +4,7 @@ Compose components into a :class:`Circuit`, :func:`compile` it into a :class:`Sy
 :func:`simulate` it with stiff solvers. See the README for sign conventions.
 """
 from . import circuits, components, errors
+from . import control
 from .circuit import Circuit
 from .compiler import compile
 from .ensemble import Ensemble, simulate_many
