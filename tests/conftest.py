@@ -6,12 +6,46 @@ import os
 import pytest
 
 import hydronet as hn
-from hydronet.components import Fluid, LaminarResistance, Orifice, Tank, Volume
+from hydronet.components import Fluid, LaminarResistance, Orifice, PressureSource, Tank, Volume
 
 
 def constant_e_fluid(E: float = 1.5e9) -> Fluid:
     """A fluid with constant bulk modulus, for closed-form comparisons."""
     return Fluid(E0=E, Kp=0.0)
+
+
+def stiff_two_volumes() -> hn.Circuit:
+    """Supply 80 bar -> orifice -> tiny volume -> orifice -> large volume -> laminar leak -> tank:
+    eigenvalues ~1e5 and ~1 1/s, one unique stable root."""
+    c = hn.Circuit("stiff")
+    sup = c.add("sup", PressureSource(p=80e5))
+    o1 = c.add("o1", Orifice(A=2e-6))
+    small = c.add("small", Volume(V=1e-7))
+    o2 = c.add("o2", Orifice(A=1e-6))
+    big = c.add("big", Volume(V=2e-3))
+    leak = c.add("leak", LaminarResistance(G=2e-12))
+    tank = c.add("tank", Tank())
+    c.connect(sup.port, o1.a)
+    c.connect(o1.b, small.port, o2.a)
+    c.connect(o2.b, big.port, leak.a)
+    c.connect(leak.b, tank.port)
+    return c
+
+
+def series_orifices() -> hn.Circuit:
+    """Supply 60 bar -> o1 -> o2 -> volume -> o3 -> tank: no volume between o1 and o2 (one tear)."""
+    c = hn.Circuit("series")
+    sup = c.add("sup", PressureSource(p=60e5))
+    o1 = c.add("o1", Orifice(A=1e-6))
+    o2 = c.add("o2", Orifice(A=2e-6))
+    vol = c.add("vol", Volume(V=1e-5))
+    o3 = c.add("o3", Orifice(A=1.5e-6))
+    tank = c.add("tank", Tank(p=1e5))
+    c.connect(sup.port, o1.a)
+    c.connect(o1.b, o2.a)
+    c.connect(o2.b, vol.port, o3.a)
+    c.connect(o3.b, tank.port)
+    return c
 
 
 @pytest.fixture

@@ -5,25 +5,9 @@ import numpy as np
 import pytest
 
 import hydronet as hn
-from hydronet.components import (ControlledFlowSource, Damper, Fixed, Fluid, LaminarResistance, Mass, Orifice,
-                                  PressureSource, Ramp, Sine, Spring, Step, Table, Tank, Volume)
-
-
-def stiff_circuit() -> hn.Circuit:
-    """Supply -> orifice -> tiny volume -> orifice -> large volume -> leak; eigenvalues ~1e5 and ~1 1/s."""
-    c = hn.Circuit("stiff")
-    sup = c.add("sup", PressureSource(p=80e5))
-    o1 = c.add("o1", Orifice(A=2e-6))
-    small = c.add("small", Volume(V=1e-7))
-    o2 = c.add("o2", Orifice(A=1e-6))
-    big = c.add("big", Volume(V=2e-3))
-    leak = c.add("leak", LaminarResistance(G=2e-12))
-    tank = c.add("tank", Tank())
-    c.connect(sup.port, o1.a)
-    c.connect(o1.b, small.port, o2.a)
-    c.connect(o2.b, big.port, leak.a)
-    c.connect(leak.b, tank.port)
-    return c
+from conftest import stiff_two_volumes as stiff_circuit
+from hydronet.components import (ControlledFlowSource, Damper, Fixed, Fluid, Mass, Orifice, PressureSource, Ramp,
+                                  Sine, Spring, Step, Table, Volume)
 
 
 def test_solvers_agree_on_stiff_circuit():

@@ -10,24 +10,9 @@ import numpy as np
 import pytest
 
 import hydronet as hn
+from conftest import series_orifices
 from hydronet.components import Fluid, LaminarResistance, Orifice, PressureSource, Tank, Volume
 from hydronet.errors import HighIndexError, ModelError, StructureError
-
-
-def series_orifices() -> hn.Circuit:
-    """Supply -> o1 -> o2 -> volume -> o3 -> tank: no volume between o1 and o2 (an algebraic loop)."""
-    c = hn.Circuit("series")
-    sup = c.add("sup", PressureSource(p=60e5))
-    o1 = c.add("o1", Orifice(A=1e-6))
-    o2 = c.add("o2", Orifice(A=2e-6))
-    vol = c.add("vol", Volume(V=1e-5))
-    o3 = c.add("o3", Orifice(A=1.5e-6))
-    tank = c.add("tank", Tank(p=1e5))
-    c.connect(sup.port, o1.a)
-    c.connect(o1.b, o2.a)
-    c.connect(o2.b, vol.port, o3.a)
-    c.connect(o3.b, tank.port)
-    return c
 
 
 def test_series_orifice_loop_is_torn_and_solved():

@@ -16,9 +16,10 @@ import numpy as np
 import pytest
 
 import hydronet as hn
+from conftest import stiff_two_volumes as two_volumes
 from hydronet import Parameter
 from hydronet.cli import main
-from hydronet.components import FlowSource, Fluid, LaminarResistance, Orifice, PressureSource, Tank, Volume
+from hydronet.components import FlowSource, Fluid, Orifice, Tank, Volume
 from hydronet.errors import HydronetError, InitializationError
 from hydronet.solvers.initialization import _scales, newton_batch, pseudo_transient
 from hydronet.solvers.operating_range import CavitationWarning, first_violation, pressure_checks
@@ -67,23 +68,6 @@ def suction(fluid: Fluid | None = None) -> hn.Circuit:
     draw = c.add("draw", FlowSource(q=-1e-4))
     c.connect(tank.port, inlet.a)
     c.connect(inlet.b, vol.port, draw.port)
-    return c
-
-
-def two_volumes() -> hn.Circuit:
-    """Supply -> orifice -> volume -> orifice -> volume -> laminar leak -> tank (a unique, stable root)."""
-    c = hn.Circuit("two_volumes")
-    sup = c.add("sup", PressureSource(p=80e5))
-    o1 = c.add("o1", Orifice(A=2e-6))
-    small = c.add("small", Volume(V=1e-7))
-    o2 = c.add("o2", Orifice(A=1e-6))
-    big = c.add("big", Volume(V=2e-3))
-    leak = c.add("leak", LaminarResistance(G=2e-12))
-    tank = c.add("tank", Tank())
-    c.connect(sup.port, o1.a)
-    c.connect(o1.b, small.port, o2.a)
-    c.connect(o2.b, big.port, leak.a)
-    c.connect(leak.b, tank.port)
     return c
 
 

@@ -5,9 +5,8 @@ import casadi as ca
 import numpy as np
 import pytest
 
-import hydronet as hn
+from conftest import series_orifices
 from hydronet.assembly.flatten import FlatEquation, flatten
-from hydronet.components import Orifice, PressureSource, Tank, Volume
 from hydronet.structure import blt
 from hydronet.structure.aliases import eliminate_aliases
 from hydronet.structure.blt import blt_blocks, solve_blocks
@@ -103,17 +102,7 @@ def test_two_orifices_in_series_tear_the_middle_pressure():
 
 
 def test_series_orifices_from_a_circuit_tear_one_pressure():
-    c = hn.Circuit("series")
-    sup = c.add("sup", PressureSource(p=60e5))
-    o1 = c.add("o1", Orifice(A=1e-6))
-    o2 = c.add("o2", Orifice(A=2e-6))
-    vol = c.add("vol", Volume(V=1e-5))
-    o3 = c.add("o3", Orifice(A=1.5e-6))
-    tank = c.add("tank", Tank(p=1e5))
-    c.connect(sup.port, o1.a)
-    c.connect(o1.b, o2.a)
-    c.connect(o2.b, vol.port, o3.a)
-    c.connect(o3.b, tank.port)
+    c = series_orifices()
     flat = flatten(c)
     al = eliminate_aliases(flat)
     symbols = dict(flat.symbols)
