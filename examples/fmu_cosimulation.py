@@ -106,7 +106,7 @@ def export_fmus(folder: str | Path, fmi_version: str = "2.0") -> tuple[Path, Pat
 
 
 def run_hydronet(circuit: hn.Circuit, step: float, t_end: float = T_END, force: str = "valve.F_M") -> dict:
-    """Simulate with hydronet on the communication grid; p [Pa], x [m], F [N] (F held over (t_k-1, t_k])."""
+    """Simulate with hydronet on the communication grid; p [Pa], x [m], F [N] (F at t_k: the controller output exchanged at t_k)."""
     system = hn.compile(circuit)
     n = int(round(t_end / step))
     grid = np.linspace(0.0, n * step, n + 1)
@@ -158,9 +158,12 @@ def run_fmpy_master(plant_fmu: str | Path, controller_fmu: str | Path, step: flo
     """(c): a fixed-step master loop over the two FMUs.
 
     ``order="gauss-seidel"``: at t_k the plant output goes to the controller, the controller output
-    (direct feed-through of the proportional part) to the plant, then both step -- the order of
-    hydronet's sampled blocks. ``order="jacobi"``: both outputs are read after both stepped and
-    transferred together (libecos' order). ``F`` is the force exchanged at ``t_k``.
+    (direct feed-through of the proportional part) to the plant, then both step -- what hydronet's
+    ``FMUBlock(order="jacobi")`` (the default) does: the exchange at t_k is sequential, the steps are
+    parallel from the values at t_k. ``order="jacobi"`` here: both outputs are read after both stepped
+    and transferred together (libecos' order; the feed-through reaches the plant one step late).
+    ``FMUBlock(order="gauss-seidel")`` (the FMU steps first, the plant holds its output at t_k+1) has
+    no counterpart here. ``F`` is the force exchanged at ``t_k`` (what hydronet records at ``t_k``).
     """
     if order not in ("gauss-seidel", "jacobi"):
         raise ValueError(f"order must be 'gauss-seidel' or 'jacobi', got {order!r}")

@@ -66,7 +66,7 @@ def test_bad_names_and_settings(fmus):
     ctrl, _ = fmus["3.0"]
     with pytest.raises(VariableNameError, match="did you mean setpoint.k"):
         FMUBlock(ctrl, parameters={"setpoint.kk": 1.0})
-    with pytest.raises(VariableNameError, match="no Real output 'pi.yy'"):
+    with pytest.raises(VariableNameError, match="no Real, Integer or Boolean output 'pi.yy'"):
         FMUBlock(ctrl, outputs=["pi.yy"])
     with pytest.raises(VariableNameError, match="error.u2"):
         FMUBlock(ctrl, ports={"error.u3": "p"})
@@ -136,11 +136,12 @@ def test_open_loop_sample_and_hold_is_exact(fmus, version):
     c.connect(meas.y, fmu.p)
     c.connect(fmu.F, integ.u)
     res = hn.simulate(hn.compile(c), 0.01, rtol=1e-10, atol=1e-12)
-    tk = np.arange(10) * h
-    held = ex.K * e * (1.0 + tk / ex.TI)
-    assert np.allclose(res.t, np.arange(11) * h)
-    # the result at t_k reports the value held over (t_k-1, t_k]
-    assert np.max(np.abs(res["ctrl.F"][1:] - held)) < 1e-6 * held.max()
+    tk = np.arange(11) * h
+    out = ex.K * e * (1.0 + tk / ex.TI)        # the FMU output at t_k, held over [t_k, t_k+1)
+    assert np.allclose(res.t, tk)
+    # the result at t_k is the FMU's output at t_k, t_end included (no lag)
+    assert np.max(np.abs(res["ctrl.F"] - out)) < 1e-6 * out.max()
+    held = out[:-1]
     assert abs(res.final("integ.y") - h * held.sum()) < 1e-7 * h * held.sum()
     assert fmu._fmu is None                    # terminated and freed after the run
 
@@ -153,7 +154,7 @@ def test_hydronet_fmublock_matches_fmu_master(fmus, version):
     c = ex.run_fmpy_master(plant, ctrl, ex.STEP)
     assert ex.difference(a, c, "p") < 1e-6
     assert ex.difference(a, c, "x") < 1e-6
-    assert np.max(np.abs(a["F"][1:] - c["F"][:-1])) < 1e-4      # F held over the preceding step
+    assert np.max(np.abs(a["F"] - c["F"])) < 1e-4                # F exchanged at t_k, recorded at t_k
     assert abs(a["p"][-1] - ex.SETPOINT) < 5e-3 * ex.SETPOINT     # the loop settles at the setpoint
 
 

@@ -1,10 +1,12 @@
 """``FMUBlock``: a Co-Simulation FMU as a block of a circuit (its inputs and outputs become signal ports).
 
-The FMU runs as a :class:`hydronet.core.SampledBlock`: at every communication point ``t_k`` the
-circuit's values at its input ports are handed to the FMU (``fmi2SetReal`` / ``fmi3SetFloat64``),
-the FMU outputs are read and held constant while the circuit integrates ``[t_k, t_k + step]``, and
-the FMU advances its own state with ``doStep(t_k, step)``. This is the classic sample-and-hold
-coupling of a fixed-step co-simulation master.
+The FMU runs as a :class:`hydronet.core.SampledBlock` (semantics in docs/cosimulation.md): at
+every communication point ``t_k = t_0 + k step`` (the last step shortened to end at ``t_end``) the
+circuit's values at its input ports are handed to the FMU, its outputs at ``t_k`` are read (these
+are recorded at ``t_k``), the FMU advances with ``doStep(t_k, h)`` and the circuit integrates
+``[t_k, t_k + h]`` with the FMU outputs held: at their ``t_k`` values (``order="jacobi"``, the
+default) or at the values after the FMU's step (``order="gauss-seidel"``). An FMU's request to
+terminate ends the run there; the result so far is returned (``Result.stats["terminated_by"]``).
 
 Example::
 
@@ -29,7 +31,7 @@ from os import PathLike
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
-from ..core.sampled import HELD_PREFIX, SampledBlock, sampled_block_class
+from ..core.sampled import HELD_PREFIX, ORDERS, SampledBlock, StopRequest, sampled_block_class
 from ..errors import ParameterError
 from .check import read_model_description_xml, require_binary
 from .errors import FMUError, NotAnFMUError, UnsupportedFeatureError, VariableNameError
@@ -37,6 +39,43 @@ from .errors import FMUError, NotAnFMUError, UnsupportedFeatureError, VariableNa
 __all__ = ["FMUBlock", "FMUPort", "FMUSampledBlock"]
 
 _REAL_TYPES = ("Real", "Float64", "Float32")
+_INT_TYPES = ("Integer", "Enumeration", "Int8", "UInt8", "Int16", "UInt16", "Int32", "UInt32", "Int64", "UInt64")
+_SIGNAL_TYPES = _REAL_TYPES + _INT_TYPES + ("Boolean",)
+
+
+def _base_type(typ: str) -> str:
+    """``"Real"``, ``"Integer"``, ``"Boolean"`` or the type itself (String, Binary, Clock)."""
+    if typ in _REAL_TYPES:
+        return "Real"
+    if typ in _INT_TYPES:
+        return "Integer"
+    return typ
+
+
+def _number(text: Any) -> float:
+    """A scalar start value of the model description as a float (``true``/``false`` -> 1/0)."""
+    if isinstance(text, str) and text.strip().lower() in ("true", "false"):
+        return 1.0 if text.strip().lower() == "true" else 0.0
+    return float(text)
+
+
+def _bound(v: Any, which: str) -> float | None:
+    """The declared ``min`` / ``max`` of a variable, else of its declared type (None when neither)."""
+    raw = getattr(v, which, None)
+    if raw is None and getattr(v, "declaredType", None) is not None:
+        raw = getattr(v.declaredType, which, None)
+    try:
+        return float(raw) if raw is not None else None
+    except (TypeError, ValueError):
+        return None
+
+
+def _unit(v: Any) -> str:
+    """The unit of a variable, else of its declared type ("" when neither)."""
+    unit = getattr(v, "unit", None)
+    if not unit and getattr(v, "declaredType", None) is not None:
+        unit = getattr(v.declaredType, "unit", None)
+    return unit or ""
 
 
 @dataclass(frozen=True)
@@ -99,6 +138,15 @@ class FMUBlock:
     outputs : sequence of str, optional
         FMU outputs that become ports (default every Real output). Fewer outputs mean fewer held
         system inputs.
+    start : dict of str to float, optional
+        Start values by FMU variable name, for variables with ``initial="exact"`` or ``"approx"``,
+        or locals and outputs with a start (set before initialization, like ``parameters``).
+        Within the declared min/max; Booleans as 0/1.
+    order : {"jacobi", "gauss-seidel"}
+        Coupling order. ``"jacobi"``: FMU and circuit both advance from the values at ``t_k``
+        (the circuit holds the FMU output at ``t_k``). ``"gauss-seidel"``: the FMU steps first and
+        the circuit holds its output after the step (at ``t_k + h``, computed with the inputs at
+        ``t_k``). Either way the value recorded at ``t_k`` is the FMU's output at ``t_k``.
     ports : dict of str to str, optional
         Port names for FMU variables (FMU name -> Python identifier), e.g. ``{"pi.y": "F"}``.
         Other variables get the FMU name with every character that is not a letter or digit replaced
@@ -108,8 +156,17 @@ class FMUBlock:
     Attributes
     ----------
     inputs, outputs : list of FMUPort
-        Become ``RealInput`` / ``RealOutput`` ports. Only Real (FMI 2) / Float64 and Float32 (FMI 3)
-        variables are ports; other input types keep their start values (listed in ``ignored``).
+        Become ``RealInput`` / ``RealOutput`` ports: Real, Integer, Enumeration and Boolean (FMI 2),
+        Float32/64, (U)Int8..64, Enumeration and Boolean (FMI 3) variables, as reals in the circuit
+        (a Boolean is 0/1; an Integer input is rounded, a Boolean input is ``value > 0.5``). Units
+        from the variable, else from its declared type. String and Binary inputs and outputs are
+        listed in ``ignored`` (inputs keep their start values).
+    aliases : dict of str to str
+        Variables sharing a value reference (alias -> the name kept: the first input, output or
+        parameter of the group in the model description, else its first variable); one port, and
+        the alias name is accepted everywhere.
+    start : dict of str to float
+        The start values that are set.
     parameters : dict of str to float
         Parameter start values, with the overrides applied (the ones that are set are in
         ``overrides``).
@@ -124,14 +181,20 @@ class FMUBlock:
     NotAnFMUError, PlatformError, FileNotFoundError
         The file is not an FMU, has no binary for this platform, or does not exist.
     VariableNameError
-        A parameter, output or port-name key that the FMU does not have (close names suggested).
+        A parameter, start, output or port-name key that the FMU does not have (close names
+        suggested; a start value given as a parameter or vice versa says which to use).
     ParameterError
-        A bad step, parameter value or port name.
+        A bad step or order, a parameter or start value that is not a finite number or is outside
+        the declared min/max (both named), a bad port name.
+    UnsupportedFeatureError
+        FMI 3 clocks or a Scheduled-Execution-only FMU; an array (FMI 3 dimensions) input, output
+        or parameter (named).
     """
 
     def __init__(self, path: str | PathLike, parameters: Mapping[str, float] | None = None,
                  step: float | None = None, *, outputs: Sequence[str] | None = None,
-                 ports: Mapping[str, str] | None = None) -> None:
+                 ports: Mapping[str, str] | None = None, start: Mapping[str, float] | None = None,
+                 order: str = "jacobi") -> None:
         import xml.etree.ElementTree as ET
 
         import fmpy
@@ -139,14 +202,23 @@ class FMUBlock:
         self.path = Path(path)
         xml = read_model_description_xml(self.path)          # NotAnFMUError / FileNotFoundError
         try:
-            ET.fromstring(xml)
+            root = ET.fromstring(xml)
         except ET.ParseError as exc:
             raise NotAnFMUError(f"{self.path.name}: modelDescription.xml is not valid XML ({exc})") from None
+        tags = {el.tag for el in root}
+        if "ScheduledExecution" in tags and not tags & {"CoSimulation", "ModelExchange"}:
+            raise UnsupportedFeatureError(
+                f"FMUBlock({self.path.name}): the FMU has only the FMI 3 Scheduled Execution interface (clocked "
+                "model partitions activated by the importer); FMUBlock runs Co-Simulation FMUs. Export it with "
+                "a Co-Simulation interface.")
         self.model_identifiers = require_binary(self.path)    # PlatformError
         try:
             md = fmpy.read_model_description(str(self.path), validate=False)
         except Exception as exc:  # fmpy raises plain exceptions for malformed descriptions
             raise NotAnFMUError(f"{self.path.name}: cannot read its model description ({exc})") from None
+        if order not in ORDERS:
+            raise ParameterError(f"FMUBlock({self.path.name}): order must be one of {', '.join(ORDERS)}, got {order!r}")
+        self.order = order
         self._md = md
         self.fmi_version = md.fmiVersion
         self.model_name = md.modelName
@@ -156,43 +228,85 @@ class FMUBlock:
         self.outputs: list[FMUPort] = []
         self.parameters: dict[str, float] = {}
         self.ignored: list[str] = []
+        self.aliases: dict[str, str] = {}
         self._param_vars: dict[str, Any] = {}
-        real_outputs: list[Any] = []
-        real_inputs: list[Any] = []
+        self._vars: dict[str, Any] = {}
+        fmi3 = md.fmiVersion.startswith("3")
+        groups: dict[tuple, list[Any]] = {}
         for v in md.modelVariables:
-            if v.causality == "parameter" and v.type in _REAL_TYPES:
+            if v.type == "Clock" or getattr(v, "clocks", None):
+                raise UnsupportedFeatureError(
+                    f"FMUBlock({self.path.name}): variable '{v.name}' is "
+                    + ("a Clock" if v.type == "Clock" else "clocked")
+                    + "; FMI 3 clocks (synchronous clocks, scheduled execution) are not supported by FMUBlock")
+            groups.setdefault((None if fmi3 else _base_type(v.type), int(v.valueReference)), []).append(v)
+        kept_vars: list[Any] = []
+        for group in groups.values():   # aliases share a value reference: one variable is kept
+            interface = [v for v in group if v.causality in ("input", "output", "parameter")]
+            keep_var = (interface or group)[0]
+            kept_vars.append(keep_var)
+            self.aliases.update({v.name: keep_var.name for v in group if v is not keep_var})
+        order_of = {id(v): k for k, v in enumerate(md.modelVariables)}
+        kept_vars.sort(key=lambda v: order_of[id(v)])
+        sig_outputs: list[Any] = []
+        sig_inputs: list[Any] = []
+        for v in kept_vars:
+            self._vars[v.name] = v
+            if getattr(v, "dimensions", None) and v.causality in ("parameter", "input", "output"):
+                raise UnsupportedFeatureError(
+                    f"FMUBlock({self.path.name}): {v.causality} '{v.name}' is an array (FMI 3 dimensions); "
+                    "FMUBlock connects scalar variables only: export the FMU with scalar inputs, outputs and "
+                    "parameters")
+            signal = v.type in _SIGNAL_TYPES
+            if v.causality == "parameter" and signal:
                 self._param_vars[v.name] = v
                 if v.start is not None:
-                    self.parameters[v.name] = float(v.start)
-            elif v.causality == "input" and v.type in _REAL_TYPES:
-                real_inputs.append(v)
-            elif v.causality == "input":
+                    self.parameters[v.name] = _number(v.start)
+            elif v.causality == "input" and signal:
+                sig_inputs.append(v)
+            elif v.causality == "output" and signal:
+                sig_outputs.append(v)
+            elif v.causality in ("input", "output"):
                 self.ignored.append(v.name)
-            elif v.causality == "output" and v.type in _REAL_TYPES:
-                real_outputs.append(v)
         if outputs is not None:
-            names = [v.name for v in real_outputs]
+            names = [v.name for v in sig_outputs]
+            picked: list[str] = []
             for name in outputs:
+                name = self.aliases.get(name, name)
                 if name not in names:
-                    raise VariableNameError(f"{self.path.name} has no Real output '{name}'{_suggest(name, names)}; "
-                                            f"outputs: {', '.join(names) or 'none'}")
-            keep = set(outputs)
-            real_outputs = [v for v in real_outputs if v.name in keep]
+                    raise VariableNameError(f"{self.path.name} has no Real, Integer or Boolean output '{name}'"
+                                            f"{_suggest(name, names)}; outputs: {', '.join(names) or 'none'}")
+                picked.append(name)
+            keep = set(picked)
+            sig_outputs = [v for v in sig_outputs if v.name in keep]
         self.overrides: dict[str, float] = {}
         for key, value in (parameters or {}).items():
-            if key not in self._param_vars:
-                raise VariableNameError(f"{self.path.name} has no parameter '{key}'"
-                                        f"{_suggest(key, list(self._param_vars))}")
-            try:
-                number = float(value)
-            except (TypeError, ValueError):
-                raise ParameterError(f"{self.path.name}: parameter {key} must be a number, got {value!r}") from None
-            self.parameters[key] = number
-            self.overrides[key] = number
-        names_by_var = self._port_names([v.name for v in real_inputs + real_outputs], dict(ports or {}))
-        for v in real_inputs:
+            name = self.aliases.get(key, key)
+            if name not in self._param_vars:
+                hint = (f"; '{name}' is a {self._vars[name].causality} variable: set its start value with "
+                        f"start={{'{key}': ...}}" if name in self._vars else _suggest(key, list(self._param_vars)))
+                raise VariableNameError(f"{self.path.name} has no parameter '{key}'{hint}")
+            self.parameters[name] = self.overrides[name] = self._checked(self._param_vars[name], value, "parameter")
+        self.start: dict[str, float] = {}
+        for key, value in (start or {}).items():
+            name = self.aliases.get(key, key)
+            v = self._vars.get(name)
+            if v is None:
+                raise VariableNameError(f"start: {self.path.name} has no variable '{key}'{_suggest(key, list(self._vars))}")
+            if v.causality == "parameter":
+                raise VariableNameError(f"start: '{key}' of {self.path.name} is a parameter: pass "
+                                        f"parameters={{'{key}': ...}}")
+            settable = v.initial in ("exact", "approx") or (v.causality in ("local", "output") and v.start is not None)
+            if not settable or v.type not in _SIGNAL_TYPES or v.variability == "constant":
+                raise VariableNameError(
+                    f"start: '{key}' of {self.path.name} ({v.causality}, initial={v.initial}, type {v.type}) has no "
+                    "start value that can be set (only variables with initial='exact' or 'approx', or locals and "
+                    "outputs with a start)")
+            self.start[name] = self._checked(v, value, "start value of")
+        names_by_var = self._port_names([v.name for v in sig_inputs + sig_outputs], dict(ports or {}))
+        for v in sig_inputs:
             self.inputs.append(self._port(v, "input", names_by_var[v.name]))
-        for v in real_outputs:
+        for v in sig_outputs:
             self.outputs.append(self._port(v, "output", names_by_var[v.name]))
         default_step = getattr(md.defaultExperiment, "stepSize", None) if md.defaultExperiment else None
         chosen = step if step is not None else (float(default_step) if default_step else None)
@@ -202,16 +316,33 @@ class FMUBlock:
         self._class: type | None = None
         self._unzipped: Path | None = None
 
+    def _checked(self, v: Any, value: Any, what: str) -> float:
+        """``value`` as a finite number within the declared min/max of ``v`` (ParameterError otherwise)."""
+        try:
+            number = float(value)
+        except (TypeError, ValueError):
+            raise ParameterError(f"{self.path.name}: {what} {v.name} must be a number, got {value!r}") from None
+        if not math.isfinite(number):
+            raise ParameterError(f"{self.path.name}: {what} {v.name} must be finite, got {number}")
+        if _base_type(v.type) == "Integer" and number != round(number):
+            raise ParameterError(f"{self.path.name}: {what} {v.name} is an {v.type}: give a whole number, got {number}")
+        low, high = _bound(v, "min"), _bound(v, "max")
+        if low is not None and number < low:
+            raise ParameterError(f"{self.path.name}: {what} {v.name} = {number:g} is below its declared min = {low:g}")
+        if high is not None and number > high:
+            raise ParameterError(f"{self.path.name}: {what} {v.name} = {number:g} is above its declared max = {high:g}")
+        return number
+
     # -- interface ---------------------------------------------------------------------------
     @staticmethod
     def _port(v: Any, causality: str, port: str) -> FMUPort:
-        return FMUPort(v.name, port, causality, v.unit or "",
-                       float(v.start) if v.start is not None else None, int(v.valueReference), v.type)
+        return FMUPort(v.name, port, causality, _unit(v),
+                       _number(v.start) if v.start is not None else None, int(v.valueReference), v.type)
 
     def _port_names(self, variables: list[str], given: dict[str, str]) -> dict[str, str]:
         for key, name in given.items():
             if key not in variables:
-                raise VariableNameError(f"ports: {self.path.name} has no Real input or output '{key}'"
+                raise VariableNameError(f"ports: {self.path.name} has no Real, Integer or Boolean input or output '{key}'"
                                         f"{_suggest(key, variables)}")
             if not (isinstance(name, str) and name.isidentifier() and not keyword.iskeyword(name)
                     and not name.startswith("_")):
@@ -338,6 +469,8 @@ class FMUSampledBlock(SampledBlock):
         super().__init__()
         self.block = block
         self.step = float(block.step)
+        self.order = block.order
+        self._warned_step = False
         self.messages: deque[str] = deque(maxlen=20)
         self._fmu: Any = None
         self._initialized = False
@@ -363,30 +496,30 @@ class FMUSampledBlock(SampledBlock):
             text = message.decode("utf-8", "replace") if message else ""
             self.messages.append(f"[{label}] {text}")
 
+    def _accessor(self, typ: str, kind: str) -> tuple[Any, Any]:
+        """The fmpy get/set method for an FMI type and the conversion of a float to its values."""
+        base = _base_type(typ)
+        conv = {"Real": float, "Integer": lambda x: int(round(x)), "Boolean": lambda x: bool(x > 0.5)}[base]
+        name = ("Int64" if typ == "Enumeration" else typ) if self._fmi3 else base
+        return getattr(self._fmu, kind + name), conv
+
     def _set(self, items: list[tuple[str, int, str]], values: list[float]) -> None:
-        if not items:
-            return
-        fmu = self._fmu
-        if not self._fmi3:
-            fmu.setReal([vr for _, vr, _ in items], values)
-            return
-        for typ, setter in (("Float64", fmu.setFloat64), ("Float32", fmu.setFloat32)):
-            sel = [(vr, val) for (_, vr, t), val in zip(items, values) if t == typ]
-            if sel:
-                setter([vr for vr, _ in sel], [val for _, val in sel])
+        by_type: dict[str, list[tuple[int, float]]] = {}
+        for (_, vr, typ), val in zip(items, values):
+            by_type.setdefault(typ, []).append((vr, val))
+        for typ, sel in by_type.items():
+            setter, conv = self._accessor(typ, "set")
+            setter([vr for vr, _ in sel], [conv(float(val)) for _, val in sel])
 
     def _get(self, items: list[tuple[str, int, str]]) -> list[float]:
-        if not items:
-            return []
-        fmu = self._fmu
-        if not self._fmi3:
-            return list(fmu.getReal([vr for _, vr, _ in items]))
-        out: dict[int, float] = {}
-        for typ, getter in (("Float64", fmu.getFloat64), ("Float32", fmu.getFloat32)):
-            vrs = [vr for _, vr, t in items if t == typ]
-            if vrs:
-                out.update(zip(vrs, getter(vrs)))
-        return [float(out[vr]) for _, vr, _ in items]
+        out: dict[tuple[str, int], float] = {}
+        by_type: dict[str, list[int]] = {}
+        for _, vr, typ in items:
+            by_type.setdefault(typ, []).append(vr)
+        for typ, vrs in by_type.items():
+            getter, _ = self._accessor(typ, "get")
+            out.update(((typ, vr), float(val)) for vr, val in zip(vrs, getter(vrs)))
+        return [out[(typ, vr)] for _, vr, typ in items]
 
     # -- SampledBlock hooks ----------------------------------------------------------------------
     def begin(self, t0: float) -> None:
@@ -400,6 +533,7 @@ class FMUSampledBlock(SampledBlock):
         unzipdir = str(self.block._unzip_directory())
         name = self.path or ident
         self.messages.clear()
+        self._warned_step = False
         try:
             if self._fmi3:
                 self._fmu = FMU3Slave(guid=md.guid, unzipDirectory=unzipdir, modelIdentifier=ident, instanceName=name)
@@ -427,11 +561,10 @@ class FMUSampledBlock(SampledBlock):
             self._fmu = None
             raise self._fail("loading and instantiating the FMU", exc) from None
         try:
-            names = list(self.block.overrides)
-            if names:
-                vars_ = [self.block._param_vars[n] for n in names]
-                self._set([(n, int(v.valueReference), v.type) for n, v in zip(names, vars_)],
-                          [self.block.overrides[n] for n in names])
+            values = {**self.block.overrides, **self.block.start}
+            if values:
+                vars_ = [self.block._vars[n] for n in values]
+                self._set([(v.name, int(v.valueReference), v.type) for v in vars_], list(values.values()))
             if self._fmi3:
                 self._fmu.enterInitializationMode(startTime=t0)
             else:
@@ -456,14 +589,60 @@ class FMUSampledBlock(SampledBlock):
                 raise FMUError(f"{self._where()}: output {name} is {value} at t = {t:.6g} s")
         return {n: v for (n, _, _), v in zip(self._outputs, values)}
 
-    def advance(self, t: float, h: float) -> None:
-        """``doStep(t, h)``; a failed or discarded step raises :class:`FMUError`."""
+    def read(self, t: float) -> dict[str, float]:
+        """The FMU outputs now (after ``doStep``), without setting inputs."""
+        try:
+            values = self._get(self._outputs)
+        except Exception as exc:
+            raise self._fail("reading the outputs", exc, t) from None
+        return {n: v for (n, _, _), v in zip(self._outputs, values)}
+
+    def advance(self, t: float, h: float) -> StopRequest | None:
+        """``doStep(t, h)``; the FMU's request to terminate is returned as a :class:`StopRequest`
+        (FMI 2: ``fmi2Discard`` with ``fmi2Terminated``; FMI 3: ``terminateSimulation``), any other
+        failed or discarded step raises :class:`FMUError`."""
+        if abs(h - self.step) > 1e-9 * self.step and not self._warned_step:
+            cs = self.block._md.coSimulation
+            if not getattr(cs, "canHandleVariableCommunicationStepSize", True):
+                import warnings
+
+                from ..errors import HydronetWarning
+                self._warned_step = True
+                warnings.warn(HydronetWarning(
+                    f"{self._where()}: the last communication step is shortened to {h:.6g} s to end at t_end, but the "
+                    "FMU declares canHandleVariableCommunicationStepSize=false; choose t_end a multiple of the step "
+                    f"({self.step:g} s) if its result at t_end looks wrong"), stacklevel=4)
         try:
             result = self._fmu.doStep(currentCommunicationPoint=t, communicationStepSize=h)
         except Exception as exc:
+            stop = None if self._fmi3 else self._fmi2_terminated(t)
+            if stop is not None:
+                return stop
             raise self._fail(f"doStep({t:.6g}, {h:.3g})", exc, t) from None
         if self._fmi3 and result is not None and result[1]:
-            raise FMUError(f"{self._where()}: the FMU asked to terminate the simulation at t = {result[3]:.6g} s")
+            reached = float(result[3]) if result[3] is not None else t
+            return StopRequest(min(max(reached, t), t + h),
+                               f"the FMU {self.block.path.name} asked to terminate (terminateSimulation in "
+                               f"fmi3DoStep({t:.6g}, {h:.3g}))" + self._last_message())
+        return None
+
+    def _fmi2_terminated(self, t: float) -> StopRequest | None:
+        """After a failed FMI 2 doStep: a StopRequest when the FMU says it terminated (fmi2Terminated)."""
+        from fmpy.fmi2 import fmi2LastSuccessfulTime, fmi2Terminated
+        try:
+            if not self._fmu.getBooleanStatus(fmi2Terminated):
+                return None
+        except Exception:
+            return None
+        try:
+            reached = float(self._fmu.getRealStatus(fmi2LastSuccessfulTime))
+        except Exception:
+            reached = t
+        return StopRequest(max(reached, t), f"the FMU {self.block.path.name} asked to terminate (fmi2DoStep "
+                                            f"returned fmi2Discard with fmi2Terminated)" + self._last_message())
+
+    def _last_message(self) -> str:
+        return f"; FMU says: {self.messages[-1]}" if self.messages else ""
 
     def end(self) -> None:
         """Terminate and free the FMU instance (safe to call twice and after a failure)."""

@@ -215,14 +215,19 @@ def simulate(system: System, t_end: float, *, solver: str = "cvodes", rtol: floa
     wall = _time.perf_counter()
     try:
         blocks.begin(t_start)
-        if blocks:
-            u = blocks.exchange(t_start, prob, xs, zs, p, u)
+        u_rec = u
+        if blocks:       # recorded at t_start: the blocks' outputs at t_start; held: what the circuit sees
+            u_rec, u = blocks.communicate(t_start, prob, xs, zs, p, u)
+            zs0 = zs = blocks.consistent_z(prob, t_start, xs, p, u_rec, zs)
         if first:
-            rows.add(np.array([t_start]), xs0[None, :], zs0[None, :], u)
+            rows.add(np.array([t_start]), xs0[None, :], zs0[None, :], u_rec)
         for ta, tb in zip(edges[:-1], edges[1:]):
-            if blocks and ta > t_start:
-                u = blocks.exchange(ta, prob, xs, zs, p, u)
-            blocks.advance(ta, tb - ta)
+            t_stop = blocks.stop_time(ta, tb) if blocks else None
+            stopping = t_stop is not None                # a block asked to stop in this segment: end there
+            if stopping:
+                tb = t_stop
+                if tb <= ta:
+                    break
             inside = grid[(grid > ta) & (grid <= tb)]
             pts = inside if len(inside) and inside[-1] == tb else np.append(inside, tb)
             before = _steps(backend)
@@ -232,12 +237,25 @@ def simulate(system: System, t_end: float, *, solver: str = "cvodes", rtol: floa
                 bar.close()
                 raise _solver_error(system, prob, backend, solver, exc, budget, ta, tb, pts, xs, zs, p, u) from None
             budget.add(_steps(backend) - before)
-            keep = min(len(inside), len(xo))       # pts is inside, or inside and the segment end
-            rows.add(pts[:keep], xo[:keep], zo[:keep], u)
+            keep = len(pts) if stopping and np.any(grid >= tb) else len(inside)   # pts: inside, or inside and the end
+            keep = min(keep, len(xo))
             xs, zs = xo[-1].copy(), zo[-1].copy() if len(zo) else zs
+            ended = getattr(backend, "stopped_at", None) is not None
+            u_end = u_next = u
+            if stopping and not ended:
+                u_end = blocks.final(tb, u)
+            elif blocks and not ended and blocks.due(tb):   # the values at tb are the blocks' outputs at tb
+                u_end, u_next = blocks.communicate(tb, prob, xs, zs, p, u)
+            if keep and pts[keep - 1] == tb and u_end is not u:
+                zs = blocks.consistent_z(prob, tb, xs, p, u_end, zs)
+                rows.add(pts[:keep - 1], xo[:keep - 1], zo[:keep - 1], u)
+                rows.add(pts[keep - 1:keep], xo[keep - 1:keep], zs[None, :], u_end)
+            else:
+                rows.add(pts[:keep], xo[:keep], zo[:keep], u)
+            u = u_next
             bar.update(tb)
-            if getattr(backend, "stopped_at", None) is not None:
-                break                              # a terminal event ended the run
+            if ended or stopping:
+                break                              # a terminal event or a block's stop request ended the run
             if tb < t_end and budget.spent():
                 bar.close()
                 raise _budget_error(system, prob, solver, budget, tb, xs, p, u)
@@ -252,6 +270,9 @@ def simulate(system: System, t_end: float, *, solver: str = "cvodes", rtol: floa
     stats = dict(backend.stats)
     stats["wall_time"] = _time.perf_counter() - wall
     stats["segments"] = len(edges) - 1
+    if blocks and blocks.stop is not None:
+        stats["terminated_by"] = blocks.report()
+        blocks.warn(system.name, float(t[-1]) if len(t) else t_start)
     found = getattr(backend, "found", [])
     return Result(t, list(system.outputs), None, dict(system.units), list(system.states), solver, stats,
                   found, dict(zip(system.parameters, p)), system.name, source=source)
@@ -359,30 +380,43 @@ class _Stateless:
 
 
 class _SampledBlocks:
-    """The co-simulated blocks of a system and their communication points (see core.sampled)."""
+    """The co-simulated blocks of a system and their communication points (see core.sampled).
+
+    Each block communicates at ``t0 + k * step`` and at ``t1`` (its last step is shortened; a point
+    within ``1e-9 * step`` of ``t1`` is ``t1``). :meth:`communicate` returns the values recorded at a
+    point and those held over the next step (they differ with ``order="gauss-seidel"``); a block's
+    :class:`~hydronet.core.sampled.StopRequest` is kept in ``stop`` and ends the run there.
+    """
 
     def __init__(self, system: System, t0: float, t1: float) -> None:
-        from ..core.sampled import HELD_PREFIX
+        from ..core.sampled import HELD_PREFIX, ORDERS
         self.system = system
         self.blocks = sorted(system.sampled.items())
         self.t0, self.t1 = t0, t1
         self._held = {}
         self._reads = {}
+        self._points: dict[str, np.ndarray] = {}
         for path, c in self.blocks:
             if not c.step > 0:
                 raise ParameterError(f"{path}: communication step must be > 0, got {c.step!r}")
+            order = getattr(c, "order", "jacobi")
+            if order not in ORDERS:
+                raise ParameterError(f"{path}: coupling order must be one of {', '.join(ORDERS)}, got {order!r}")
             self._held[path] = {n: system.inputs.index(f"{path}.{HELD_PREFIX}{n}") for n in c.output_names()}
             self._reads[path] = {n: system.output_index(f"{path}.{n}") for n in c.input_names()}
-        self._due: dict[str, float] = {}
+            n = int(np.floor((t1 - t0) / c.step + 1e-9))
+            inner = [t0 + k * c.step for k in range(1, n + 1)]
+            self._points[path] = np.array([t0] + [t for t in inner if t1 - t > 1e-9 * c.step] + [t1])
+        self._next: dict[str, int] = {}
+        self.stop: tuple[str, object] | None = None      # (block path, StopRequest)
 
     def __bool__(self) -> bool:
         return bool(self.blocks)
 
     def times(self) -> list[float]:
         out: set[float] = set()
-        for _, c in self.blocks:
-            n = int(np.floor((self.t1 - self.t0) / c.step + 1e-9))
-            out.update(float(self.t0 + k * c.step) for k in range(1, n + 1) if self.t0 + k * c.step < self.t1)
+        for path, _ in self.blocks:
+            out.update(float(t) for t in self._points[path][1:-1])
         return sorted(out)
 
     def grid(self) -> np.ndarray:
@@ -391,26 +425,90 @@ class _SampledBlocks:
     def begin(self, t0: float) -> None:
         for path, c in self.blocks:
             c.begin(t0)
-            self._due[path] = t0
+            self._next[path] = 0
 
-    def exchange(self, t: float, prob: ScaledProblem, xs, zs, p, u) -> np.ndarray:
-        u = u.copy()
-        y = None
-        for path, c in self.blocks:
-            if abs(t - self._due[path]) > 1e-9 * max(1.0, abs(t)):
-                continue
-            if y is None:
-                y = np.array(self.system.f_out(t, xs * prob.xn, zs * prob.zn, p, u)).ravel()
+    def _due(self, path: str, t: float) -> bool:
+        pts, k = self._points[path], self._next[path]
+        return k < len(pts) and abs(t - pts[k]) <= 1e-9 * max(1.0, abs(t))
+
+    def due(self, t: float) -> bool:
+        """Whether a block (other than one that asked to stop) communicates at ``t``."""
+        stopped = self.stop[0] if self.stop is not None else None
+        return any(path != stopped and self._due(path, t) for path, _ in self.blocks)
+
+    def communicate(self, t: float, prob: ScaledProblem, xs, zs, p, u) -> tuple[np.ndarray, np.ndarray]:
+        """Exchange with the blocks due at ``t`` and advance them; returns (recorded u, held u).
+
+        The blocks read the circuit's values at ``t`` computed with ``u`` (the values held up to
+        ``t``). At ``t1`` or after a stop request nothing is advanced.
+        """
+        u_rec = u.copy()
+        stopped = self.stop[0] if self.stop is not None else None     # a terminated block is not called again
+        due = [(path, c) for path, c in self.blocks if path != stopped and self._due(path, t)]
+        if not due:
+            return u_rec, u_rec.copy()
+        y = np.array(self.system.f_out(t, xs * prob.xn, zs * prob.zn, p, u)).ravel()
+        for path, c in due:
             outs = c.exchange(t, {n: float(y[i]) for n, i in self._reads[path].items()})
             for n, i in self._held[path].items():
-                u[i] = float(outs[n])
+                u_rec[i] = float(outs[n])
+        u_hold = u_rec.copy()
+        for path, c in due:
+            k = self._next[path] = self._next[path] + 1
+            if k >= len(self._points[path]) or self._ending(t):
+                continue
+            h = float(self._points[path][k] - t)
+            request = c.advance(t, h)
+            if request is not None:
+                self.stop = (path, request)
+                continue
+            if c.order == "gauss-seidel":
+                outs = c.read(t + h)
+                for n, i in self._held[path].items():
+                    u_hold[i] = float(outs[n])
+        return u_rec, u_hold
+
+    def stop_time(self, ta: float, tb: float) -> float | None:
+        """Where the run ends in the segment ``ta .. tb`` after a stop request (None: not in it)."""
+        if self.stop is None or self.stop[1].time > tb + 1e-9 * max(1.0, abs(tb)):
+            return None
+        return float(min(max(self.stop[1].time, ta), tb))
+
+    def _ending(self, t: float) -> bool:
+        return self.stop is not None and self.stop[1].time <= t + 1e-9 * max(1.0, abs(t))
+
+    def final(self, t: float, u: np.ndarray) -> np.ndarray:
+        """The values recorded at the stop time ``t``: the stopping block's last outputs if it gives them."""
+        path, _ = self.stop
+        c = dict(self.blocks)[path]
+        u = u.copy()
+        try:
+            outs = c.read(t)
+        except Exception:          # a terminated unit may refuse reads: keep the held values
+            return u
+        for n, i in self._held[path].items():
+            u[i] = float(outs[n])
         return u
 
-    def advance(self, t: float, h: float) -> None:
-        for path, c in self.blocks:
-            if abs(t - self._due[path]) <= 1e-9 * max(1.0, abs(t)):
-                c.advance(t, c.step)
-                self._due[path] = t + c.step
+    def consistent_z(self, prob: ScaledProblem, t: float, xs, p, u, zs) -> np.ndarray:
+        """Scaled tear variables consistent with new held values ``u`` at ``t`` (Newton from ``zs``)."""
+        return prob.solve_z(t, xs, p, u, zs) if self.system.nz else zs
+
+    def warn(self, name: str, t: float) -> None:
+        """The ``HydronetWarning`` of a run ended by a block's stop request."""
+        import warnings
+
+        from ..errors import HydronetWarning
+        info = self.report()
+        warnings.warn(HydronetWarning(f"{name}: the run ended at t = {t:.6g} s of {self.t1:g} s: block "
+                                      f"{info['block']} asked to stop at t = {info['time']:.6g} s ({info['reason']}); "
+                                      "the result holds the values up to there (Result.stats['terminated_by'])"),
+                      stacklevel=3)
+
+    def report(self) -> dict:
+        """``Result.stats["terminated_by"]``: block path, time [s] and reason of the stop request."""
+        path, req = self.stop
+        return {"block": path, "time": float(req.time), "reason": req.reason}
 
     def end(self) -> None:
         for _, c in self.blocks:
