@@ -76,7 +76,7 @@ def test_sweep_2d_writes_map_csv_and_shows_progress(tmp_path):
               "--param", "load.A=1e-8:3e-7:8:log", "--param", "supply.p=15e5:50e5:8",
               "--plot", str(png), "--csv", str(table), "--workers", "0")
     assert out.returncode == 0, out.stderr
-    assert "64/64 points" in out.stderr                       # progress bar for a 64-point sweep
+    assert "64/64" in out.stderr                              # progress bar (tqdm) for a 64-point sweep
     assert png.stat().st_size > 5000
     with open(table) as fh:
         rows = list(csv.DictReader(fh))

@@ -449,17 +449,29 @@ def _refine_block(system: Any, task: _BlockTask, bs: Any, mr: np.ndarray) -> lis
 
 
 class _Bar:
+    """Progress of a map: a callable gets ``(points_done, points_total)``; ``True`` shows a tqdm
+    bar on stderr (a plain text bar when tqdm is missing). Display only: the map is the same."""
+
     def __init__(self, progress: Any, total: int) -> None:
         self.cb = progress if callable(progress) else None
         self.text = progress is True
         self.total, self.done = total, 0
         self.t0 = _time.perf_counter()
+        self.bar = None
+        if self.text:
+            try:
+                from tqdm.auto import tqdm
+                self.bar = tqdm(total=total, desc="stability map", unit="point", leave=True, file=sys.stderr)
+            except ImportError:
+                pass
 
     def step(self, n_points: int) -> None:
         self.done += n_points
         if self.cb is not None:
             self.cb(self.done, self.total)
-        if self.text:
+        if self.bar is not None:
+            self.bar.update(n_points)
+        elif self.text:
             frac = self.done / max(self.total, 1)
             el = _time.perf_counter() - self.t0
             eta = el / frac - el if frac > 0 else float("nan")
@@ -468,7 +480,9 @@ class _Bar:
             sys.stderr.flush()
 
     def close(self) -> None:
-        if self.text:
+        if self.bar is not None:
+            self.bar.close()
+        elif self.text:
             sys.stderr.write("\n")
 
 
