@@ -159,3 +159,21 @@ def test_batched_state_matrices_and_dominant_modes_equal_the_one_at_a_time_path(
         modes = modes_of(M[k], list("abcde"))
         assert (mr[k], fr[k], dm[k]) == (modes.max_real, modes.dominant.frequency, modes.dominant.damping)
         assert "abcde"[st[k]] == modes.dominant.states[0]
+
+
+def test_to_control_keeps_the_matrices_names_and_frequency_response():
+    """python-control sees the same system: matrices, path names, poles and G(j w)."""
+    import control
+    system = hn.compile(hn.circuits.get("pressure_control_valve", solenoid="input"))
+    op = hn.steady_state(system, inputs={"valve.F_M": 70.0})
+    model = an.linearize(system, op, inputs=["valve.F_M"], outputs=["consumer.port.p"])
+    ss = model.to_control()
+    assert isinstance(ss, control.StateSpace)
+    np.testing.assert_array_equal(ss.A, model.A)
+    np.testing.assert_array_equal(ss.B, model.B)
+    assert ss.state_labels == [p.replace(".", "_") for p in model.states]
+    assert ss.input_labels == ["valve_F_M"] and ss.output_labels == ["consumer_port_p"]
+    np.testing.assert_allclose(np.sort_complex(control.poles(ss)), np.sort_complex(model.poles), rtol=1e-9)
+    f = np.array([1.0, 30.0, 300.0])
+    g = np.array([ss(2j * np.pi * fk) for fk in f]).ravel()
+    np.testing.assert_allclose(g, model.frequency_response(f), rtol=1e-9)

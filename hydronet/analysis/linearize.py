@@ -23,7 +23,7 @@ from typing import Any, Iterator, Sequence
 import casadi as ca
 import numpy as np
 
-from ..errors import HydronetWarning, UnknownPathError
+from ..errors import HydronetWarning, ModelError, UnknownPathError
 from ..solvers.initialization import OperatingPoint, steady_state
 from ..util import suggest
 
@@ -413,6 +413,28 @@ class LinearModel:
         """``scipy.signal.StateSpace(A, B, C, D)`` (continuous time)."""
         from scipy.signal import StateSpace
         return StateSpace(self.A, self.B, self.C, self.D)
+
+    def to_control(self):
+        """The model as a python-control ``StateSpace`` (continuous time), for loop design with the
+        ``control`` package. Signals are named by their paths with ``.`` written as ``_``
+        (python-control reserves the dot for subsystem names): ``valve.F_M`` -> ``valve_F_M``.
+
+        Needs the optional dependency ``control`` (``pip install control``).
+        """
+        try:
+            import control
+        except ImportError as exc:
+            raise ImportError("LinearModel.to_control() needs python-control: pip install control") from exc
+
+        def labels(paths: list[str], what: str) -> list[str]:
+            out = [p.replace(".", "_") for p in paths]
+            if len(set(out)) != len(out):
+                raise ModelError(f"to_control: the {what} {paths} give clashing names {out} once '.' is written "
+                                 "as '_'; rename the components")
+            return out
+        return control.ss(self.A, self.B, self.C, self.D, states=labels(self.states, "states"),
+                          inputs=labels(self.inputs, "inputs"), outputs=labels(self.outputs, "outputs"),
+                          name="linearization")
 
     def _index(self, names: list[str], item: str | int, what: str) -> int:
         if isinstance(item, (int, np.integer)):
