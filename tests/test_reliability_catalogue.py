@@ -486,3 +486,19 @@ def test_catalogue_size():
     """The issue asks for at least 60 cases, each naming its culprit."""
     assert len(CASES) + len(CLI_CASES) + 1 >= 60
     assert len({row[0] for row in CASES}) == len(CASES)
+
+
+def test_python_if_in_equations_points_to_if_else():
+    """A Python `if` on a symbol is the first mistake of a new component author: the error says what to use."""
+    class Clip(hn.Component):
+        port = hn.HydraulicPort()
+        q0 = hn.Parameter(1e-4)
+
+        def equations(self):
+            q = self.q0 if self.port.p > 2e5 else 0.0      # decided once, on a symbol: refused
+            return [hn.Eq(self.port.q, q)]
+
+    c = hn.Circuit("clip")
+    c.add("clip", Clip())
+    with pytest.raises(ModelError, match=r"clip \(Clip\): equations\(\) failed: .*truth value.*casadi\.if_else"):
+        hn.compile(c)

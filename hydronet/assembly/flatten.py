@@ -181,7 +181,7 @@ def _collect(model: FlatModel, fluids: dict[str, Component], ctx: BindingContext
                 raise
             raise type(exc)(f"{path} ({type(comp).__name__}): equations(): {exc}") from exc
         except Exception as exc:
-            raise ModelError(f"{path} ({type(comp).__name__}): equations() failed: {exc}") from exc
+            raise ModelError(f"{path} ({type(comp).__name__}): equations() failed: {exc}{_hint(exc)}") from exc
         _check_balance(path, comp, eqs)
         domain = _domain(comp)
         allowed = {path, model.fluid_of.get(path)} if comp.uses_fluid else {path}
@@ -220,6 +220,16 @@ def _check_own_symbols(path: str, comp: Component, label: str, residual: ca.SX, 
         raise ModelError(f"{path} ({type(comp).__name__}), {label}: reads '{name}' of component {owner}; a "
                          f"component's equations may use only its own variables, parameters and ports. Give "
                          f"{type(comp).__name__} a port (or a RealInput) and connect it to {owner}")
+
+
+def _hint(exc: Exception) -> str:
+    """The fix for the mistakes a new component author makes in ``equations()``."""
+    text = str(exc)
+    if "truth value" in text and "symbolic" in text:
+        return ("; a Python `if`, `and`, `or`, `min`, `max` or `abs` cannot decide on a symbol: the equations are "
+                "built once for all values. Write casadi.if_else(condition, a, b) (or casadi.fmax/fmin/fabs), or "
+                "a smooth helper from hydronet.core (smooth_step, smooth_max, smooth_abs, positive_part)")
+    return ""
 
 
 def _collect_constraints(model: FlatModel, fluids: dict[str, Component], ctx: BindingContext) -> None:

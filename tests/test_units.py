@@ -1,0 +1,25 @@
+"""Datasheet multipliers: exact SI values and a round trip through a simulation."""
+from __future__ import annotations
+
+import pytest
+
+import hydronet as hn
+from hydronet import units as u
+
+
+def test_multipliers_are_the_si_values():
+    assert u.bar == 1e5 and u.MPa == 10 * u.bar and u.atm == 101325.0
+    assert u.lpm * 60 == pytest.approx(1e-3, rel=1e-15) and u.cm3 == 1e-6 and u.mm ** 2 == pytest.approx(u.mm2)
+    assert u.psi == pytest.approx(0.0689475729 * u.bar, rel=1e-9)
+    assert u.gpm == pytest.approx(3.785411784 * u.lpm, rel=1e-12)
+    assert 1500 * u.rpm == 25.0               # rev/s, the unit of a pump's n
+
+
+def test_a_pump_sized_from_its_datasheet_delivers_its_flow():
+    """10 cm^3/rev at 1500 rpm is 15 l/min into a tank (no leakage)."""
+    c = hn.Circuit("pump")
+    tank = c.add("tank", hn.components.Tank(p=u.atm))
+    pump = c.add("pump", hn.components.FixedDisplacementPump(V_g=10 * u.cm3, n=1500 * u.rpm, C_leak=0.0))
+    c.connect(tank.port, pump.inlet, pump.outlet)
+    res = hn.simulate(hn.compile(c), 0.01, n_points=3)
+    assert -res["pump.outlet.q"][-1] / u.lpm == pytest.approx(15.0, rel=1e-12)
