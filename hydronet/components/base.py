@@ -36,7 +36,8 @@ class HydraulicTwoPort(Component):
 
 
 class FlangeTwoPort(Component):
-    """Two flanges with a compliant element between them: ``f = a.f = -b.f``, stretch ``s_b - s_a``."""
+    """Two flanges with a compliant element between them: tension ``f = b.f = -a.f`` (it pulls what
+    hangs at b back toward a, as in Modelica), stretch ``s_b - s_a``."""
 
     partial = True
     a = Flange("flange a")

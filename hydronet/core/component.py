@@ -58,7 +58,7 @@ class Eq:
 class Component:
     """Base class of every model component.
 
-    Parameters and variable start values are set by keyword: ``Volume(V=1e-4, p=2e5)``.
+    Parameters and variable start values are set by keyword: ``Volume(V=1e-4, p0=2e5)``.
     A keyword ``fluid=`` gives a hydraulic component its own fluid instead of the circuit's;
     ``units={"y": "N"}`` sets the unit of port variables of this instance (a signal used as a force).
     """
