@@ -10,6 +10,7 @@ __all__ = ["FlangeTwoPort", "HydraulicTwoPort", "Fluid", "LaminarResistance", "O
            "ConstantForce", "Damper", "Fixed", "Force", "Mass", "Spring", "ControlledFlowSource",
            "ControlledPressureSource", "FlowSource", "PressureSource", "Tank", "Add", "Constant", "Gain", "Ramp", "Sine", "Step", "Table"]
 
+from .accumulators import Accumulator
 from .actuators import Clutch
 from .edges import CircularEdge, RectangularEdge, TriangularEdge
 from .lines import Inductance
@@ -20,6 +21,7 @@ from .sensors import FlowSensor, PressureSensor
 from .valves import CheckValve, PressureControlValve, ReliefValve, SpoolBody, SpoolValve3Way
 from .volumes import PistonVolume
 
+__all__ += ["Accumulator"]
 __all__ += ["Clutch", "CircularEdge", "RectangularEdge", "TriangularEdge", "Inductance", "EndStop", "ForceSensor",
             "PositionSensor", "VelocitySensor", "FixedDisplacementPump", "VariableDisplacementVanePump",
             "AnnularGap", "Leakage", "Throttle", "VariableOrifice", "FlowSensor", "PressureSensor", "CheckValve",
