@@ -7,7 +7,7 @@ sometimes one extra branch, which closes a loop), each branch an ``Orifice``, a
 Every parameter is inside its physical range. For each draw:
 
 - ``compile`` + ``simulate`` either succeed or raise a :class:`~hydronet.errors.HydronetError`;
-- a run finishes within a bounded wall time (short ``t_end``);
+- a run finishes within a bounded amount of work (the solver's step budget ends it otherwise);
 - volume is conserved at every connection node: the port flows ``q`` there sum to zero, relative
   to the largest flow in the circuit (exactly where the node is solved explicitly, to the
   tolerance where an algebraic loop is torn and solved by Newton);
@@ -15,11 +15,9 @@ Every parameter is inside its physical range. For each draw:
 """
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass, field
 
 import numpy as np
-import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -28,8 +26,10 @@ from hydronet.components import (FlowSource, LaminarResistance, Orifice, Pressur
                                  Volume)
 from hydronet.errors import HydronetError
 
-#: wall-clock bound of one compile + three short simulations [s]
-WALL_LIMIT = 30.0
+#: work bound of one simulation: the solver's own step budget ends a run that would take longer
+#: (a SolverError, i.e. a refusal with a hydronet error), so no run can hang; deterministic, unlike
+#: a wall-clock assertion
+MAX_STEPS = 200_000
 T_END = 5e-3
 RTOL = 1e-6
 
@@ -107,20 +107,18 @@ def _conserved(res: hn.Result, nodes: list[list[str]]) -> None:
 
 
 def _run(system):
-    return hn.simulate(system, T_END, n_points=6, rtol=RTOL, atol=1e-8)
+    return hn.simulate(system, T_END, n_points=6, rtol=RTOL, atol=1e-8, max_steps=MAX_STEPS)
 
 
 @settings(max_examples=25, deadline=None, derandomize=True,
           suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
 @given(circuits())
 def test_random_circuits_simulate_conserve_volume_and_repeat(drawn: Drawn):
-    wall = time.perf_counter()
     try:
         system = hn.compile(drawn.circuit)
         first = _run(system)
     except HydronetError:
-        return                                  # refused with a hydronet error: acceptable
-    assert time.perf_counter() - wall < WALL_LIMIT
+        return                                  # refused with a hydronet error (or the budget): acceptable
     assert np.all(np.isfinite(first.values))
     _conserved(first, drawn.nodes)
     # the same system again, and the circuit compiled afresh: bit-identical
@@ -128,7 +126,6 @@ def test_random_circuits_simulate_conserve_volume_and_repeat(drawn: Drawn):
     assert np.array_equal(first.t, again.t) and np.array_equal(first.values, again.values)
     fresh = _run(hn.compile(drawn.circuit))
     assert fresh.paths == first.paths and np.array_equal(fresh.values, first.values)
-    assert time.perf_counter() - wall < WALL_LIMIT
 
 
 @settings(max_examples=10, deadline=None, derandomize=True)

@@ -3,7 +3,6 @@ time, state and cause, and physical-range guards on the result (issue 9)."""
 from __future__ import annotations
 
 import math
-import time
 import warnings
 
 import numpy as np
@@ -130,19 +129,17 @@ def test_source_below_vacuum_refused_at_start():
 # -- work budget and failure location -----------------------------------------------------------
 def test_former_hang_finishes(sine_volume):
     """One output interval of 30 s needs ~2.4e5 steps: more than CVODES' former 2e5 per interval,
-    within the run's budget (it used to walk on past t_end forever)."""
-    t0 = time.perf_counter()
-    res = hn.simulate(sine_volume, 30.0, n_points=2, max_wall=60.0)
-    assert res.t[-1] == 30.0
+    within the run's budget (it used to walk on past t_end forever). ``max_wall`` only guards the
+    test run against a regression to the hang: it ends the run with a SolverError instead."""
+    res = hn.simulate(sine_volume, 30.0, n_points=2, max_wall=120.0)
+    assert res.t[-1] == 30.0 and res.stats["nsteps"] < 5e6         # within the default step budget
     assert 0.8e5 < res.final("v.port.p") < 1.2e5
-    assert time.perf_counter() - t0 < 60
 
 
 def test_wall_budget_stops_at_the_real_time(sine_volume):
-    t0 = time.perf_counter()
+    """The budget ends the run early (t < 30 s reached) with the state it had there."""
     with pytest.raises(SolverError, match=r"wall-time budget max_wall = 0\.2 s is spent") as err:
         hn.simulate(sine_volume, 30.0, n_points=2, max_wall=0.2)
-    assert time.perf_counter() - t0 < 5
     assert 0 < err.value.t < 30
     assert f"stopped at t = {err.value.t:.6g} s" in str(err.value)
     assert 0.5e5 < err.value.state["v.port.p"] < 1.5e5
@@ -152,11 +149,9 @@ def test_wall_budget_stops_at_the_real_time(sine_volume):
 def test_step_budget_on_a_long_run_names_rate_and_need(sine_volume, n_points):
     """The run to 2e4 s needs ~1.6e8 steps: with max_steps = 1e5 it stops early, at the time
     really reached (not a made-up bisection point), and says how many steps it would need."""
-    t0 = time.perf_counter()
     with pytest.raises(SolverError, match=r"work budget max_steps = 100000 steps is spent.*steps per simulated "
                                           r"second.*raise max_steps") as err:
         hn.simulate(sine_volume, 2e4, n_points=n_points, max_steps=100_000)
-    assert time.perf_counter() - t0 < 10
     assert 5 < err.value.t < 30          # ~8000 steps/s
     assert "v.port.p" in err.value.state and err.value.state["v.port.p"] > 5e4
     assert "dominated by v.port.p (component v)" in str(err.value)

@@ -40,7 +40,7 @@ class Eq:
             side = side.__SX__() if hasattr(side, "__SX__") else side
             try:
                 sides.append(ca.SX(side))
-            except (TypeError, NotImplementedError, RuntimeError):
+            except (TypeError, NotImplementedError, RuntimeError):   # SWIG's "no matching overload" is a NotImplementedError
                 raise ModelError(f"Eq: the {name} side must be a number or a CasADi expression of the "
                                  f"component's symbols, got {type(side).__name__} {side!r}") from None
         shapes = [sd.shape for sd in sides]
