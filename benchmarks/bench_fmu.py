@@ -19,25 +19,11 @@ import fmpy
 from fmpy import extract, instantiate_fmu, read_model_description
 
 import hydronet as hn
+from hydronet.analysis.examples import orifice_chain as chain
 from hydronet.fmu import export, last_export_info
 from hydronet.fmu.reference import simulate_reference
 from hydronet.fmu.testmodels import MODELS, build_model
 
-
-def chain(n: int) -> "hn.Circuit":
-    """Flow source -> n volumes in a row joined by orifices -> orifice -> tank."""
-    from hydronet.components import FlowSource, Orifice, Tank, Volume
-    c = hn.Circuit(f"chain{n}")
-    src = c.add("src", FlowSource(q=1e-4))
-    prev = src.port
-    for i in range(n):
-        v = c.add(f"v{i}", Volume(V=1e-5))
-        o = c.add(f"o{i}", Orifice(A=4e-6))
-        c.connect(prev, v.port, o.a)
-        prev = o.b
-    tank = c.add("tank", Tank(p=1e5))
-    c.connect(prev, tank.port)
-    return c
 
 
 def _best(fn, repeat: int = 3) -> float:

@@ -28,25 +28,13 @@ import time
 
 import numpy as np
 
+from hydronet.analysis.examples import orifice_chain as chain
+
 CHAIN_SIZES = [10, 30, 100, 300, 1000, 3000, 10000]
 GRID_SIDES = [3, 5, 10, 17, 32, 55, 100]      # N = 9, 25, 100, 289, 1024, 3025, 10000
 T_LONG, T_SHORT = 0.05, 1e-5                  # simulated horizons [s]; the short one: a few steps
 FIT_FROM = 100                                # fit slopes on N >= this
 
-
-def chain(n: int):
-    """Flow source -> n volumes joined by orifices -> orifice -> tank."""
-    import hydronet as hn
-    from hydronet.components import FlowSource, Orifice, Tank, Volume
-    c = hn.Circuit(f"chain{n}")
-    prev = c.add("src", FlowSource(q=1e-4)).port
-    for i in range(n):
-        v = c.add(f"v{i}", Volume(V=1e-5))
-        o = c.add(f"o{i}", Orifice(A=4e-6))
-        c.connect(prev, v.port, o.a)
-        prev = o.b
-    c.connect(prev, c.add("tank", Tank(p=1e5)).port)
-    return c
 
 
 def grid(side: int):

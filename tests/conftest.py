@@ -32,6 +32,17 @@ def stiff_two_volumes() -> hn.Circuit:
     return c
 
 
+def drain(**volume) -> hn.Circuit:
+    """Volume (keyword arguments ``volume``) -> default orifice -> tank."""
+    c = hn.Circuit("drain")
+    v = c.add("v", Volume(**volume))
+    o = c.add("o", Orifice())
+    t = c.add("t", Tank())
+    c.connect(v.port, o.a)
+    c.connect(o.b, t.port)
+    return c
+
+
 def series_orifices() -> hn.Circuit:
     """Supply 60 bar -> o1 -> o2 -> volume -> o3 -> tank: no volume between o1 and o2 (one tear)."""
     c = hn.Circuit("series")

@@ -19,6 +19,7 @@ import numpy as np
 import pytest
 
 import hydronet as hn
+from conftest import drain
 from hydronet import analysis as an
 from hydronet.components import (Constant, ControlledPressureSource, FixedDisplacementPump, Fixed, FlowSource, Fluid,
                                  Mass, Orifice, PressureSource, Spring, Tank, Volume)
@@ -28,20 +29,8 @@ from hydronet.errors import (ConnectionError_, FileError, HighIndexError, Hydron
                              UnknownPathError)
 
 
-
 # --------------------------------------------------------------------------------------------
 # builders
-
-
-def drain(**volume) -> hn.Circuit:
-    """Volume -> orifice -> tank."""
-    c = hn.Circuit("drain")
-    v = c.add("v", Volume(**volume))
-    o = c.add("o", Orifice())
-    t = c.add("t", Tank())
-    c.connect(v.port, o.a)
-    c.connect(o.b, t.port)
-    return c
 
 
 _CACHE: dict[str, object] = {}

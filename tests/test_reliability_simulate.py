@@ -9,20 +9,11 @@ import numpy as np
 import pytest
 
 import hydronet as hn
+from conftest import drain as drain_circuit
 from hydronet.components import (ControlledPressureSource, FixedDisplacementPump, Orifice, Sine, Tank, Volume)
 from hydronet.errors import (HydronetWarning, InitializationError, ModelError, ParameterError, SolverError,
                              UnknownPathError)
 from hydronet.solvers.operating_range import CavitationWarning, trajectory_violations
-
-
-def drain_circuit(**volume) -> hn.Circuit:
-    c = hn.Circuit("drain")
-    v = c.add("v", Volume(**volume))
-    o = c.add("o", Orifice())
-    t = c.add("t", Tank())
-    c.connect(v.port, o.a)
-    c.connect(o.b, t.port)
-    return c
 
 
 @pytest.fixture(scope="module")

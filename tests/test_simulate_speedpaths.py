@@ -8,21 +8,9 @@ import numpy as np
 import pytest
 
 import hydronet as hn
-from hydronet.components import FlowSource, Orifice, Tank, Volume
+from hydronet.analysis.examples import orifice_chain as chain
 from hydronet.fmu.testmodels import series_orifices_circuit
 from hydronet.solvers.simulate import _problem
-
-
-def chain(n: int) -> hn.Circuit:
-    c = hn.Circuit(f"chain{n}")
-    prev = c.add("src", FlowSource(q=1e-4)).port
-    for i in range(n):
-        v = c.add(f"v{i}", Volume(V=1e-5))
-        o = c.add(f"o{i}", Orifice(A=4e-6))
-        c.connect(prev, v.port, o.a)
-        prev = o.b
-    c.connect(prev, c.add("tank", Tank(p=1e5)).port)
-    return c
 
 
 @pytest.fixture(scope="module")

@@ -26,7 +26,7 @@ from ..core import Component, Eq, Flange, HydraulicPort, Parameter, Variable, de
 __all__ = ["FeedbackPiston", "FlowGainEdge", "SpoolEdge", "FluidInertance", "CubicConductance",
            "mass_spring_damper_circuit", "leaky_volume_circuit", "fold_circuit", "feedback_loop_circuit",
            "feedback_loop_characteristic", "feedback_loop_critical_damping",
-           "pressure_valve_circuit", "van_der_pol_circuit", "VDP_PERIOD_MU1", "VDP_AMPLITUDE_MU1"]
+           "pressure_valve_circuit", "van_der_pol_circuit", "VDP_PERIOD_MU1", "VDP_AMPLITUDE_MU1", "orifice_chain"]
 
 #: Period of the van der Pol oscillator x'' - mu (1 - x^2) x' + x = 0 for mu = 1, in units of 1/omega0.
 VDP_PERIOD_MU1 = 6.663286859
@@ -323,3 +323,18 @@ def van_der_pol_circuit(f0: float = 10.0, mu: float = 1.0, p_ref: float = 1e5, V
     ckt.connect(vol.port, line.a, active.a)
     ckt.connect(line.b, active.b, tank.port)
     return ckt
+
+
+def orifice_chain(n: int, *, q: float = 1e-4, V: float = 1e-5, A: float = 4e-6) -> Circuit:
+    """Flow source ``q`` [m^3/s] -> ``n`` volumes ``V`` [m^3] in a row, each drained through an
+    orifice of area ``A`` [m^2] into the next, the last into a 1 bar tank: ``n`` states, the
+    scaling and speed benchmark circuit (tridiagonal Jacobian)."""
+    c = Circuit(f"chain{n}")
+    prev = c.add("src", FlowSource(q=q)).port
+    for i in range(n):
+        v = c.add(f"v{i}", Volume(V=V))
+        o = c.add(f"o{i}", Orifice(A=A))
+        c.connect(prev, v.port, o.a)
+        prev = o.b
+    c.connect(prev, c.add("tank", Tank(p=1e5)).port)
+    return c
