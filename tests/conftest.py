@@ -6,7 +6,7 @@ import os
 import pytest
 
 import hydronet as hn
-from hydronet.components import Fluid, LaminarResistance, Orifice, PressureSource, Tank, Volume
+from hydronet.components import FixedDisplacementPump, Fluid, LaminarResistance, Orifice, PressureSource, Tank, Volume
 
 
 def constant_e_fluid(E: float = 1.5e9) -> Fluid:
@@ -40,6 +40,33 @@ def drain(**volume) -> hn.Circuit:
     t = c.add("t", Tank())
     c.connect(v.port, o.a)
     c.connect(o.b, t.port)
+    return c
+
+
+class BlowUp(hn.Component):
+    """x' = x^2 from x(0) = 1 reaches infinity at t = 1."""
+
+    x = hn.Variable(1.0, fixed=True)
+
+    def equations(self):
+        return [hn.Eq(hn.der(self.x), self.x ** 2)]
+
+
+def blow_up() -> hn.Circuit:
+    """One BlowUp at ``b``: a solve past t = 1 s must fail there."""
+    c = hn.Circuit("blowup")
+    c.add("b", BlowUp())
+    return c
+
+
+def pump_into_closed_volume() -> hn.Circuit:
+    """A leak-free fixed pump from a tank into a closed 10 cm^3 volume: no equilibrium."""
+    c = hn.Circuit("pump_closed")
+    t = c.add("t", Tank())
+    p = c.add("pump", FixedDisplacementPump(C_leak=0.0))
+    v = c.add("vol", Volume(V=1e-5))
+    c.connect(t.port, p.inlet)
+    c.connect(p.outlet, v.port)
     return c
 
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 import pytest
 
 import hydronet as hn
+from conftest import blow_up
 from hydronet.components import ConstantForce, Mass, Orifice, Tank, Volume
 from hydronet.errors import InitializationError, ParameterError, SolverError
 
@@ -32,16 +33,7 @@ def test_negative_volume_and_area_refused_with_component_named(laminar_discharge
 
 
 def test_solver_failure_carries_time_and_state():
-    class BlowUp(hn.Component):
-        """x' = x^2 from x(0) = 1 reaches infinity at t = 1."""
-        x = hn.Variable(1.0, fixed=True)
-
-        def equations(self):
-            return [hn.Eq(hn.der(self.x), self.x ** 2)]
-
-    c = hn.Circuit("blowup")
-    c.add("b", BlowUp())
-    system = hn.compile(c)
+    system = hn.compile(blow_up())
     with pytest.raises(SolverError) as err:
         hn.simulate(system, 2.0, solver="cvodes")
     assert 0.9 < err.value.t <= 1.01

@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 
 import hydronet as hn
-from conftest import drain
+from conftest import drain, pump_into_closed_volume
 from hydronet import analysis as an
 from hydronet.components import (Constant, ControlledPressureSource, FixedDisplacementPump, Fixed, FlowSource, Fluid,
                                  Mass, Orifice, PressureSource, Spring, Tank, Volume)
@@ -230,14 +230,8 @@ def csv_to_directory(tmp):
     return drain_result().to_csv(tmp)
 
 
-def pump_into_closed_volume():
-    c = hn.Circuit("pump_closed")
-    t = c.add("t", Tank())
-    p = c.add("pump", FixedDisplacementPump(C_leak=0.0))
-    v = c.add("vol", Volume(V=1e-5))
-    c.connect(t.port, p.inlet)
-    c.connect(p.outlet, v.port)
-    res = hn.simulate(hn.compile(c), 10.0, n_points=3)
+def pump_into_closed_volume_run():
+    res = hn.simulate(hn.compile(pump_into_closed_volume()), 10.0, n_points=3)
     if not np.all(np.isfinite(res.values)):
         raise AssertionError("non-finite values in the result, silently")
     return res
@@ -376,7 +370,7 @@ CASES = [
     ("negative_source_pressure", lambda: hn.simulate(hn.compile(circuit_with(
         ("s", PressureSource(p=-5e5)), ("o", Orifice()), ("t", Tank()), connect=[("s.port", "o.a"), ("o.b", "t.port")])),
         0.01), HydronetError, (ValueError, RuntimeError), r"\bs\.p\b|s\.port\.p"),
-    ("pump_into_closed_volume", pump_into_closed_volume, HydronetError, (ValueError, RuntimeError),
+    ("pump_into_closed_volume", pump_into_closed_volume_run, HydronetError, (ValueError, RuntimeError),
      r"vol\.port\.p|pump"),
     # -- analysis and results
     ("result_unknown_path", lambda: drain_result()["v.port.pp"], UnknownPathError, KeyError,

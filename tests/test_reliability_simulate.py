@@ -9,8 +9,9 @@ import numpy as np
 import pytest
 
 import hydronet as hn
+from conftest import blow_up, pump_into_closed_volume
 from conftest import drain as drain_circuit
-from hydronet.components import (ControlledPressureSource, FixedDisplacementPump, Orifice, Sine, Tank, Volume)
+from hydronet.components import (ControlledPressureSource, Orifice, Sine, Tank, Volume)
 from hydronet.errors import (HydronetWarning, InitializationError, ModelError, ParameterError, SolverError,
                              UnknownPathError)
 from hydronet.solvers.operating_range import CavitationWarning, trajectory_violations
@@ -149,16 +150,7 @@ def test_step_budget_on_a_long_run_names_rate_and_need(sine_volume, n_points):
 
 
 def test_blow_up_located_at_its_time_with_cause():
-    class BlowUp(hn.Component):
-        """x' = x^2 from x(0) = 1 reaches infinity at t = 1."""
-        x = hn.Variable(1.0, fixed=True)
-
-        def equations(self):
-            return [hn.Eq(hn.der(self.x), self.x ** 2)]
-
-    c = hn.Circuit("blowup")
-    c.add("b", BlowUp())
-    system = hn.compile(c)
+    system = hn.compile(blow_up())
     for solver in ("cvodes", "bdf"):
         with pytest.raises(SolverError, match=r"failed at t = .*b\.x = .*Likely cause: .*b\.x \(component b\)") \
                 as err:
@@ -168,12 +160,7 @@ def test_blow_up_located_at_its_time_with_cause():
 
 # -- physical-range guards on the result --------------------------------------------------------
 def test_pump_into_closed_volume_is_an_error_naming_the_volume():
-    c = hn.Circuit("pump_closed")
-    t = c.add("t", Tank())
-    p = c.add("pump", FixedDisplacementPump(C_leak=0.0))
-    v = c.add("vol", Volume(V=1e-5))
-    c.connect(t.port, p.inlet)
-    c.connect(p.outlet, v.port)
+    c = pump_into_closed_volume()
     with pytest.raises(SolverError, match=r"vol\.port\.p \(component vol\) (grows without bound|is inf)") as err:
         hn.simulate(hn.compile(c), 10.0, n_points=3)
     assert 0 < err.value.t < 10
