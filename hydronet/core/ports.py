@@ -10,7 +10,7 @@ from typing import Any
 
 import casadi as ca
 
-__all__ = ["PortKind", "HydraulicPort", "Flange", "RealInput", "RealOutput", "Port"]
+__all__ = ["PortKind", "HydraulicPort", "Flange", "RotationalFlange", "RealInput", "RealOutput", "Port"]
 
 
 @dataclass(frozen=True)
@@ -38,6 +38,8 @@ HYDRAULIC = PortKind("hydraulic", (PortVariable("p", "across", "Pa", 1e5, 1e5),
                                    PortVariable("q", "through", "m^3/s", 1e-4)))
 TRANSLATIONAL = PortKind("translational", (PortVariable("s", "across", "m", 1e-3),
                                            PortVariable("f", "through", "N", 1.0)))
+ROTATIONAL = PortKind("rotational", (PortVariable("phi", "across", "rad", 1.0),
+                                     PortVariable("tau", "through", "N*m", 1.0)))
 SIGNAL_IN = PortKind("signal", (PortVariable("", "input", "1", 1.0),), signal=True)
 SIGNAL_OUT = PortKind("signal", (PortVariable("", "output", "1", 1.0),), signal=True)
 
@@ -83,6 +85,12 @@ class Flange(PortDeclaration):
     """1-D translational flange: position ``s`` [m] and force ``f`` [N], positive into the component."""
 
     kind = TRANSLATIONAL
+
+
+class RotationalFlange(PortDeclaration):
+    """1-D rotational flange (shaft): angle ``phi`` [rad] and torque ``tau`` [N m], positive into the component."""
+
+    kind = ROTATIONAL
 
 
 class RealInput(PortDeclaration):
