@@ -111,5 +111,11 @@ class Circuit:
                 return f"{name}.{port.name}"
         return port.path
 
+    def draw(self, path: Any = None, **kwargs: Any) -> Any:
+        """Draw the circuit (components, ports, connections by domain) and write it to ``path``;
+        see :func:`hydronet.diagram.draw` for the options. Returns the matplotlib figure."""
+        from .diagram import draw
+        return draw(self, path, **kwargs)
+
     def __repr__(self) -> str:
         return f"<Circuit {self.name}: {len(self.components)} components, {len(self.connections)} connections>"

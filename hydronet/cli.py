@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import Any, Callable, Sequence
 
 from .errors import ParameterError
+from .units import display
 
 __all__ = ["main"]
 
@@ -127,7 +128,10 @@ def _simulate(args: argparse.Namespace) -> int:
         res.plot(*(args.output or meta.get("plot") or system.states), file=args.plot)
         print(f"wrote {args.plot}")
     for p in paths:
-        print(f"{p:40s} final {res.final(p): .6g} [{res.units.get(p, '')}]")
+        unit = res.units.get(p, "")
+        shown, factor = display(unit)
+        reading = f" = {res.final(p) * factor: .6g} [{shown}]" if shown != unit else ""
+        print(f"{p:40s} final {res.final(p): .6g} [{unit}]{reading}")
     for line in (meta.get("summary") or (lambda r: []))(res):
         print(line)
     st = res.stats
@@ -148,6 +152,14 @@ def _steady(args: argparse.Namespace) -> int:
     if op.rank_deficiency:
         print(f"note: {op.rank_deficiency} neutral direction(s) (a family of equilibria) along: " +
               "; ".join(", ".join(d) for d in op.free_directions))
+    return 0
+
+
+@command("draw")
+def _draw(args: argparse.Namespace) -> int:
+    circuit = build_circuit(args.circuit, parse_options(getattr(args, "option", None)))
+    circuit.draw(args.output)
+    print(f"wrote {args.output}")
     return 0
 
 
@@ -177,6 +189,11 @@ def _parser() -> argparse.ArgumentParser:
     st.add_argument("--option", action="append", metavar="KEY=VALUE", help="a setting of the circuit (repeatable)")
     st.add_argument("--set", action="append", metavar="PATH=VALUE")
     st.add_argument("--output", action="append", metavar="PATH")
+    dp = sub.add_parser("draw", help="diagram of a circuit's components and connections (SVG, PNG, PDF)")
+    dp.add_argument("circuit")
+    dp.add_argument("--option", action="append", metavar="KEY=VALUE", help="a setting of the circuit (repeatable)")
+    dp.add_argument("-o", "--output", type=Path, default=Path("circuit.svg"),
+                    help="file to write; the suffix picks the format (default circuit.svg)")
     for extra in _EXTRA_PARSERS:
         extra(sub)
     return ap

@@ -15,7 +15,7 @@ difference or an absolute value, as the parameter says.
 from __future__ import annotations
 
 __all__ = ["bar", "mbar", "MPa", "kPa", "psi", "atm", "lpm", "lps", "gpm", "cm3", "liter", "mm", "cm", "um",
-           "mm2", "kN", "rpm", "rad_per_s_per_rpm", "ms", "cSt", "deg"]
+           "mm2", "kN", "rpm", "rad_per_s_per_rpm", "ms", "cSt", "deg", "DISPLAY", "display"]
 
 import math
 
@@ -47,3 +47,26 @@ rad_per_s_per_rpm = 2.0 * math.pi / 60.0   # for angular velocities in rad/s
 ms = 1e-3                        # millisecond
 cSt = 1e-6                       # kinematic viscosity [m^2/s]
 deg = math.pi / 180.0            # rad
+
+
+#: how a user reads an SI unit: unit -> (shown unit, factor from SI to it). Pressures in bar
+#: (absolute, as computed), flows in l/min, strokes in mm, small volumes in cm^3, speeds in mm/s.
+DISPLAY: dict[str, tuple[str, float]] = {
+    "Pa": ("bar", 1.0 / bar),
+    "m^3/s": ("l/min", 1.0 / lpm),
+    "m": ("mm", 1.0 / mm),
+    "m/s": ("mm/s", 1.0 / mm),
+    "m^3": ("cm^3", 1.0 / cm3),
+    "rad/s": ("rpm", 1.0 / rad_per_s_per_rpm),
+}
+
+
+def display(unit: str) -> tuple[str, float]:
+    """The unit a hydraulics engineer reads a quantity in SI ``unit`` in, and the factor to it.
+
+    >>> display("Pa")
+    ('bar', 1e-05)
+    >>> display("N")
+    ('N', 1.0)
+    """
+    return DISPLAY.get(unit, (unit, 1.0))

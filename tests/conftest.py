@@ -10,8 +10,8 @@ from hydronet.components import FixedDisplacementPump, Fluid, LaminarResistance,
 
 
 def constant_e_fluid(E: float = 1.5e9) -> Fluid:
-    """A fluid with constant bulk modulus, for closed-form comparisons."""
-    return Fluid(E0=E, Kp=0.0)
+    """A fluid with constant bulk modulus (no gas release below atmospheric), for closed-form comparisons."""
+    return Fluid(E0=E, Kp=0.0, air_release=0.0)
 
 
 def stiff_two_volumes() -> hn.Circuit:

@@ -24,7 +24,7 @@ def test_solvers_agree_on_stiff_circuit():
 
 def integrator_bench(signal) -> tuple[hn.Circuit, float]:
     """Controlled flow into a closed volume with constant E: p = p0 + E/V * integral(q dt)."""
-    c = hn.Circuit("integrator", fluid=Fluid(E0=1e9, Kp=0.0))
+    c = hn.Circuit("integrator", fluid=Fluid(E0=1e9, Kp=0.0, air_release=0.0))  # linear: no gas release
     sig = c.add("sig", signal)
     src = c.add("src", ControlledFlowSource())
     vol = c.add("vol", Volume(V=1e-3, p0=1e5))

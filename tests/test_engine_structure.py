@@ -34,7 +34,7 @@ def test_series_orifice_loop_is_torn_and_solved():
 
 
 def test_two_volumes_joined_directly_are_merged_into_one_state():
-    fluid = Fluid(Kp=0.0)
+    fluid = Fluid(Kp=0.0, air_release=0.0)  # linear: constant E0, no gas release
     c = hn.Circuit("joined", fluid=fluid)
     v1 = c.add("v1", Volume(V=1e-4, p0=50e5))
     v2 = c.add("v2", Volume(V=3e-4))

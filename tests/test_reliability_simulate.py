@@ -103,8 +103,14 @@ def test_loose_atol_warns_naming_the_state(drain):
 
 
 def test_start_below_vacuum_refused_naming_the_state():
-    with pytest.raises(InitializationError, match=r"v\.port\.p = -100000 Pa \(component v\) is below vacuum"):
-        hn.simulate(hn.compile(drain_circuit(p0=-1e5)), 0.01)
+    system = hn.compile(drain_circuit(p0=-1e5))
+    with pytest.raises(InitializationError, match=r"v\.port\.p = -100000 Pa \(component v\) is below the vapour "
+                                                   r"pressure of its fluid, 1000 Pa"):
+        hn.simulate(system, 0.01)
+    # with gas release off the fluid has no floor but vacuum: the message says so
+    with pytest.raises(InitializationError, match=r"v\.port\.p = -100000 Pa \(component v\) is below vacuum.*"
+                                                   r"air_release = 0"):
+        hn.simulate(system, 0.01, params={"fluid.air_release": 0.0})
 
 
 def test_source_below_vacuum_refused_at_start():
@@ -170,7 +176,11 @@ def test_pump_into_closed_volume_is_an_error_naming_the_volume():
 def test_trajectory_guard_finds_first_row_and_kind(drain):
     p = drain.p_default
     x = np.array([[5e5], [2e5], [-1e3], [np.nan]])
-    error, vacuum = trajectory_violations(drain, x, p)
+    error, vacuum = trajectory_violations(drain, x, p)        # default fluid: floored at p_vap
+    assert error[0] == 2 and error[1].kind == "pressure" and error[1].limit == 1e3 and vacuum is None
+    p_off = p.copy()
+    p_off[drain.parameters.index("fluid.air_release")] = 0.0   # gas release off: vacuum is only warned
+    error, vacuum = trajectory_violations(drain, x, p_off)
     assert error[0] == 3 and error[1].kind == "nonfinite" and error[1].path == "v.port.p"
     assert vacuum[0] == 2 and vacuum[1].kind == "vacuum"
     e0, kp = p[drain.parameters.index("fluid.E0")], p[drain.parameters.index("fluid.Kp")]
@@ -181,8 +191,11 @@ def test_trajectory_guard_finds_first_row_and_kind(drain):
 
 def test_result_guard_errors_and_warnings(drain):
     from hydronet.solvers.guards import result_violations
-    p = drain.p_default
+    p = drain.p_default.copy()
     t = np.array([0.0, 1.0, 2.0])
+    with pytest.raises(SolverError, match=r"at t = 1 s: v\.port\.p = -1000 Pa \(component v\) is below the vapour"):
+        result_violations(drain, t, np.array([[5e5], [-1e3], [2e5]]), p, None)
+    p[drain.parameters.index("fluid.air_release")] = 0.0
     with pytest.warns(CavitationWarning, match=r"at t = 1 s, v\.port\.p = -1000 Pa \(component v\) is below vacuum"):
         result_violations(drain, t, np.array([[5e5], [-1e3], [2e5]]), p, None)
     with pytest.raises(SolverError, match=r"not physical at t = 2 s: v\.port\.p \(component v\) is inf") as err:

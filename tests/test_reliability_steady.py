@@ -146,7 +146,9 @@ def test_init_steady_refuses_the_closed_volume_root():
 
 
 def test_root_below_vacuum_warns_naming_volume_where_the_fluid_has_no_cavitation_model():
-    system = hn.compile(suction())
+    with pytest.raises(InitializationError, match=r"suction_vol\.port\.p.*below the vapour pressure.*1000 Pa"):
+        hn.steady_state(hn.compile(suction()))          # the default fluid floors pressures at p_vap
+    system = hn.compile(suction(Fluid(air_release=0.0)))
     with pytest.warns(CavitationWarning) as rec:
         op = hn.steady_state(system)
     msg = str(rec[0].message)

@@ -36,11 +36,11 @@ def _call(f: ca.Function, system: hn.System, t=0.0, x=None, z=None, p=None, u=No
 
 def test_function_signatures_and_sizes():
     system = hn.compile(tiny())
-    assert (system.nx, system.nz, len(system.parameters), len(system.inputs)) == (1, 0, 13, 0)
+    assert (system.nx, system.nz, len(system.parameters), len(system.inputs)) == (1, 0, 16, 0)
     for f, out, n_out in ((system.f_ode, "xdot", 1), (system.g_alg, "res", 0), (system.f_out, "y", 4)):
         assert f.name_in() == ["t", "x", "z", "p", "u"]
         assert f.name_out() == [out]
-        assert [f.size1_in(i) for i in range(5)] == [1, 1, 0, 13, 0]
+        assert [f.size1_in(i) for i in range(5)] == [1, 1, 0, 16, 0]
         assert f.size1_out(0) == n_out
     assert system.outputs == ["src.port.p", "src.port.q", "vol.port.p", "vol.port.q"]
     assert system.parameters == sorted(system.parameters) and "vol.V" in system.parameters
@@ -85,7 +85,7 @@ def test_build_directly_matches_compile():
         "  equations: 4 flattened, 3 removed as aliases/knowns, 1 left",
         "  states (1): vol.port.p",
         "  tear variables (0): none",
-        "  parameters: 13; inputs: none",
+        "  parameters: 16; inputs: none",
         "  blocks: 1 (largest 1); explicit 1, linear 0, algebraic loops torn 0",
         "  index: 1 (after alias elimination)",
     ]

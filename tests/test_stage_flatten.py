@@ -98,7 +98,7 @@ def test_derivative_registry_pairs_every_variable():
 def test_parameters_with_values_declarations_and_owners():
     flat = flatten(fed_volume())
     fluid_names = {"E0", "Kp", "Re_crit", "T", "T_ref", "air_fraction", "alpha_d", "eta", "p_atm", "rho",
-                   "visc_slope"}
+                   "visc_slope", "p_vap", "p_release", "air_release"}
     assert set(flat.parameters) == ({f"fluid.{n}" for n in fluid_names} |
                                     {"src.q", "vol.V", "r.G", "st.offset", "st.height", "st.t0", "g.k"})
     v = flat.parameters["vol.V"]
@@ -193,9 +193,10 @@ def test_constraints_and_breakpoints_collected_as_parameter_expressions():
     assert float(f(1.0, 0.5)) == 1.5
     assert bps["tab"] == [0.0, 1.0, 2.5]
     assert [(fc.owner, fc.require.parameter, fc.fluid) for fc in flat.constraints] == \
-        [("gap", "ecc", "fluid"), ("gap", "dr", "fluid")]
+        [("gap", "ecc", "fluid"), ("gap", "dr", "fluid"), ("fluid", "p_release", None)]
     assert _names(flat.constraints[0].require.condition) == {"gap.ecc", "gap.dr"}
     assert _names(flat.constraints[1].require.condition) == {"fluid.eta"}
+    assert _names(flat.constraints[2].require.condition) == {"fluid.p_release", "fluid.p_vap"}
 
 
 class _Bad(hn.Component):

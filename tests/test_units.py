@@ -23,3 +23,19 @@ def test_a_pump_sized_from_its_datasheet_delivers_its_flow():
     c.connect(tank.port, pump.inlet, pump.outlet)
     res = hn.simulate(hn.compile(c), 0.01, n_points=3)
     assert -res["pump.outlet.q"][-1] / u.lpm == pytest.approx(15.0, rel=1e-12)
+
+
+def test_display_units_round_trip_with_the_multipliers():
+    from hydronet.units import bar, display, lpm, mm
+    for unit, value, shown, reading in (("Pa", 210 * bar, "bar", 210.0), ("m^3/s", 40 * lpm, "l/min", 40.0),
+                                        ("m", 25 * mm, "mm", 25.0)):
+        name, factor = display(unit)
+        assert name == shown and value * factor == pytest.approx(reading, rel=1e-12)
+    assert display("N") == ("N", 1.0)
+
+
+def test_cli_prints_results_in_datasheet_units(capsys):
+    from hydronet.cli import main
+    assert main(["simulate", "pressure_control_valve", "--t-end", "0.01", "--n-points", "3"]) == 0
+    out = capsys.readouterr().out
+    assert "[Pa] =" in out and "[bar]" in out

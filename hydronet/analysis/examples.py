@@ -204,7 +204,8 @@ def fold_circuit(g1: float = 1e-11, p_ref: float = 1e5, V: float = 1e-4, p_tank:
     pressure is S-shaped in the flow, with folds at ``dp = -+p_ref``, ``q = +-(2/3)*g1*p_ref``
     (``Kp = 0``). On a branch, the eigenvalue is ``-(dq/dp)*E0/V`` with ``dq/dp = -g1 + 3*g3*dp^2``.
     """
-    ckt = Circuit("fold", fluid=Fluid(Kp=0.0))
+    # an abstract S-curve whose lower branch lies below vacuum: no gas release, so the modulus is E0 there
+    ckt = Circuit("fold", fluid=Fluid(Kp=0.0, air_release=0.0))
     src = ckt.add("src", FlowSource(q=0.0))
     vol = ckt.add("vol", Volume(V=V, p0=p_tank))
     drain = ckt.add("drain", CubicConductance(g1=g1, g3=g1 / (3 * p_ref ** 2)))
@@ -222,7 +223,7 @@ def feedback_loop_circuit(m: float = 0.015, c: float = 16000.0, d: float = 20.0,
     The fluid has ``Kp = 0`` (constant bulk modulus ``E0``), so the model is linear and its
     characteristic polynomial is :func:`feedback_loop_characteristic`.
     """
-    ckt = Circuit("feedback_loop", fluid=Fluid(Kp=0.0))
+    ckt = Circuit("feedback_loop", fluid=Fluid(Kp=0.0, air_release=0.0))  # linear: constant E0, no gas release
     fix = ckt.add("fix", Fixed())
     spring = ckt.add("spring", Spring(c=c))
     damper = ckt.add("damper", Damper(d=d))
@@ -310,7 +311,7 @@ def van_der_pol_circuit(f0: float = 10.0, mu: float = 1.0, p_ref: float = 1e5, V
     ``X'' - mu (1 - X^2) X' + X = 0`` in the time ``2 pi f0 t``: for ``mu = 1`` the limit cycle has
     the period ``VDP_PERIOD_MU1/(2 pi f0)`` and the amplitude ``VDP_AMPLITUDE_MU1*p_ref``.
     """
-    fluid = Fluid(Kp=0.0)
+    fluid = Fluid(Kp=0.0, air_release=0.0)  # linear: constant E0, no gas release
     C = V / 1.65e9
     w0 = 2 * math.pi * f0
     L = 1.0 / (w0 * w0 * C)

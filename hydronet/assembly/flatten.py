@@ -233,8 +233,9 @@ def _hint(exc: Exception) -> str:
 
 
 def _collect_constraints(model: FlatModel, fluids: dict[str, Component], ctx: BindingContext) -> None:
-    """Each component's ``constraints()`` and ``breakpoints()`` as expressions of the parameters."""
-    for path, comp in model.components.items():
+    """Each component's (and each fluid's) ``constraints()`` and ``breakpoints()`` as expressions of
+    the parameters."""
+    for path, comp in [*model.components.items(), *sorted(fluids.items())]:
         try:
             reqs = list(comp.constraints())
             bps = list(comp.breakpoints())

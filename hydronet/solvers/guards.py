@@ -303,7 +303,10 @@ def result_violations(system: System, t: np.ndarray, x: np.ndarray, p: np.ndarra
                             "an outlet (a relief valve, a leakage) or a finite parameter",
                "bulk_modulus": "the pressure left the range of the fluid model: a closed volume drained or "
                                "over-filled",
-               "pressure": "the pressure fell below the vapour pressure: cavitation"}.get(v.kind, "")
+               "pressure": "the pressure fell below the vapour pressure although the fluid's gas release floors it "
+                           "there: a source draws more fluid than the volume holds (a flow source or pump on a "
+                           "closed volume); draw through a pressure-dependent element (an orifice, a pump with "
+                           "a suction line) or give the volume an inlet"}.get(v.kind, "")
         raise SolverError(f"{system.name}: the result is not physical at t = {t[row]:.6g} s: {v.describe()}; {fix}",
                           float(t[row]), state)
     if vacuum is not None:

@@ -1,6 +1,7 @@
 """Initialization: consistent tear variables and steady-state operating points."""
 from __future__ import annotations
 
+import copy
 import time
 import warnings
 from dataclasses import dataclass, field
@@ -294,6 +295,43 @@ def _refusal(setup: _Setup, att: _Attempt, bad, y: np.ndarray, tol: float) -> st
             "(start={...}), check the sources and the fluid parameters, or check that an equilibrium exists")
 
 
+def gas_release_parameters(system: System) -> np.ndarray:
+    """Indices of the fluids' ``air_release`` parameters in the parameter vector (cached)."""
+    return system.cache.get("gas_release_parameters", lambda: np.array(
+        [i for i, n in enumerate(system.parameters) if n == "fluid.air_release" or n.endswith(".fluid.air_release")],
+        dtype=int))
+
+
+def gas_free(system: System, p: np.ndarray) -> np.ndarray | None:
+    """``p`` with every fluid's gas release turned off, or None where none is on.
+
+    The steady states of capacitances (``V/E(p) * p' = q``) do not depend on the bulk modulus, so
+    the roots of the model without gas release are roots of the model with it; but below the
+    release pressure ``E`` falls by orders of magnitude and ``p' = E*q/V`` flattens, which stalls
+    Newton's method where an iterate overshoots below atmospheric pressure. Solving without it
+    first and polishing with it keeps the steady state as robust as for the thesis' oil law.
+    """
+    idx = gas_release_parameters(system)
+    p = np.asarray(p, dtype=float)
+    if not idx.size or not np.any(p[..., idx] != 0.0):
+        return None
+    q = p.copy()
+    q[..., idx] = 0.0
+    return q
+
+
+def _gas_free_start(setup: "_Setup", wf0: np.ndarray, tol: float) -> np.ndarray:
+    """The root of the problem without gas release as the start of Newton on the real one (or
+    ``wf0`` where there is no gas release or that root is not found)."""
+    p0 = gas_free(setup.system, setup.p)
+    if p0 is None:
+        return wf0
+    alt = copy.copy(setup)
+    alt.p = p0
+    att = _newton(alt, wf0)
+    return att.wf if att.worst <= tol else wf0
+
+
 def steady_state(system: System, *, params: dict[str, float] | None = None, start: dict[str, float] | None = None,
                  inputs: dict[str, float] | None = None, guess: "OperatingPoint | np.ndarray | None" = None,
                  t: float = 0.0, tol: float = 1e-9, hold: list[str] | None = None) -> OperatingPoint:
@@ -343,7 +381,7 @@ def steady_state(system: System, *, params: dict[str, float] | None = None, star
     wf0 = setup.w0[setup.free]
     refused = None                                   # (attempt, violation, outputs) of a refused root
     below_vacuum = None                              # the same for a root only below vacuum (a warning)
-    newton = _newton(setup, wf0)
+    newton = _newton(setup, _gas_free_start(setup, wf0, tol))
     if newton.worst <= tol:
         bad, y = _violation(setup, newton)
         if bad is None:
@@ -544,6 +582,10 @@ def newton_batch(system: System, w0: np.ndarray, p: np.ndarray, u: np.ndarray, *
     -------
     BatchSolution
     """
+    p_free = gas_free(system, p)
+    if p_free is not None:                     # solve without gas release first (see gas_free)
+        pre = newton_batch(system, w0, p_free, u, t=t, tol=tol, hold=hold, max_iter=max_iter, step_tol=step_tol)
+        w0 = np.where(pre.ok[:, None], pre.w, np.asarray(w0, dtype=float))
     w = np.array(w0, dtype=float, copy=True)
     n, nw = w.shape
     free = free_mask(system, hold)

@@ -6,10 +6,11 @@ A root of the steady-state equations is only an operating point when it is physi
 * every absolute pressure -- an ``across`` variable in Pa (a hydraulic port pressure) or a state
   in Pa (a volume's pressure) -- is at or above the lowest pressure its fluid can carry: the
   fluid's vapour pressure ``<fluid>.p_vap`` [Pa] where the fluid model declares one (a root
-  below it is an error), else 0 Pa absolute. The default ``Fluid`` has no cavitation model (and
-  no ``p_vap``): a root below vacuum is then reported by a :class:`CavitationWarning` naming the
-  variable and component, not refused (``warnings.simplefilter("error", CavitationWarning)``
-  refuses it);
+  below it is an error; the default ``Fluid`` declares one and floors volumes there by gas
+  release), else 0 Pa absolute. A fluid without ``p_vap`` (or with ``air_release = 0``, whose
+  pressure may fall below vacuum) gets a :class:`CavitationWarning` naming the variable and
+  component for a root below vacuum, not a refusal (``warnings.simplefilter("error",
+  CavitationWarning)`` refuses it);
 * the bulk modulus of the oil, ``E0 + Kp*p`` [Pa], is positive at every such pressure. A root
   where it vanishes is spurious: ``V/E(p) * p' = q`` is satisfied there by ``E = 0``, not by a
   balance of flows.
@@ -31,7 +32,8 @@ __all__ = ["PressureCheck", "pressure_checks", "RangeViolation", "first_violatio
 
 
 class CavitationWarning(HydronetWarning):
-    """An absolute pressure below vacuum where the fluid has no cavitation model (no ``p_vap``)."""
+    """An absolute pressure below vacuum where the fluid has no cavitation model (no ``p_vap``), or
+    below the vapour pressure where it has one but ``air_release = 0`` turned it off."""
 
 #: relative allowance below the limit (rounding of a root near vacuum) [-] of the nominal pressure
 _SLACK = 1e-9
@@ -52,6 +54,7 @@ class PressureCheck:
     i_Kp: int | None          # parameter index of <fluid>.Kp
     i_pvap: int | None        # parameter index of <fluid>.p_vap, None: limit 0 Pa absolute
     nominal: float            # nominal value [Pa] (for the rounding allowance)
+    i_air: int | None = None  # parameter index of <fluid>.air_release (0 there: no floor, limit 0 Pa)
 
 
 def _owner(system: System, path: str) -> str:
@@ -81,7 +84,8 @@ def pressure_checks(system: System) -> list[PressureCheck]:
             info = system.variables.get(path)
             nominal = float(getattr(info, "nominal", 1e5) or 1e5)
             out.append(PressureCheck(path, owner, sidx.get(path), oidx.get(path), fluid, pidx.get(f"{fluid}.E0"),
-                                     pidx.get(f"{fluid}.Kp"), pidx.get(f"{fluid}.p_vap"), abs(nominal)))
+                                     pidx.get(f"{fluid}.Kp"), pidx.get(f"{fluid}.p_vap"), abs(nominal),
+                                     pidx.get(f"{fluid}.air_release")))
         return out
     return system.cache.get("pressure_checks", build)
 
@@ -106,7 +110,8 @@ class RangeViolation:
                     f"E0 + Kp*p = {self.limit:.3g} Pa is zero or negative (to rounding)")
         if self.kind == "vacuum":
             return (f"{self.path} = {self.value:.6g} Pa (component {self.owner}) is below vacuum (0 Pa absolute); "
-                    "its fluid has no cavitation model (no vapour pressure p_vap), so the value is not physical")
+                    "its fluid has no cavitation model (no vapour pressure p_vap, or air_release = 0), so the value is "
+                    "not physical")
         return (f"{self.path} = {self.value:.6g} Pa (component {self.owner}) is below the vapour pressure of its "
                 f"fluid, {self.limit:.6g} Pa")
 
@@ -135,10 +140,10 @@ def first_violation(system: System, x: np.ndarray, z: np.ndarray, p: np.ndarray,
         if e <= _SLACK_E * abs(e0):
             return RangeViolation("bulk_modulus", c.path, c.owner, val, e, c.state)
     for c, val in zip(checks, values):
-        limit = float(p[c.i_pvap]) if c.i_pvap is not None else 0.0
+        floor = _has_floor(c, p)
+        limit = float(p[c.i_pvap]) if floor else 0.0
         if val < limit - _SLACK * c.nominal:
-            return RangeViolation("pressure" if c.i_pvap is not None else "vacuum", c.path, c.owner, val, limit,
-                                  c.state)
+            return RangeViolation("pressure" if floor else "vacuum", c.path, c.owner, val, limit, c.state)
     return None
 
 
@@ -158,8 +163,14 @@ def batch_physical(system: System, x: np.ndarray, p: np.ndarray) -> np.ndarray:
             e = p[:, c.i_E0] + (p[:, c.i_Kp] if c.i_Kp is not None else 0.0) * val
             ok &= e > _SLACK_E * np.abs(p[:, c.i_E0])
         if c.i_pvap is not None:
-            ok &= val >= p[:, c.i_pvap] - _SLACK * c.nominal
+            off = p[:, c.i_air] == 0.0 if c.i_air is not None else False
+            ok &= (val >= p[:, c.i_pvap] - _SLACK * c.nominal) | off
     return ok
+
+
+def _has_floor(c: PressureCheck, p: np.ndarray) -> bool:
+    """True where the check's fluid floors its pressure at ``p_vap`` (declared and gas release on)."""
+    return c.i_pvap is not None and (c.i_air is None or float(p[c.i_air]) != 0.0)
 
 
 def _state_check_arrays(system: System) -> tuple:
@@ -171,8 +182,9 @@ def _state_check_arrays(system: System) -> tuple:
         e0 = np.array([-1 if c.i_E0 is None else c.i_E0 for c in cs], dtype=int)
         kp = np.array([-1 if c.i_Kp is None else c.i_Kp for c in cs], dtype=int)
         pv = np.array([-1 if c.i_pvap is None else c.i_pvap for c in cs], dtype=int)
+        air = np.array([-1 if c.i_air is None else c.i_air for c in cs], dtype=int)
         nom = np.array([c.nominal for c in cs], dtype=float)
-        return cs, col, e0, kp, pv, nom
+        return cs, col, e0, kp, pv, air, nom
     return system.cache.get("pressure_state_checks", build)
 
 
@@ -206,7 +218,8 @@ def trajectory_violations(system: System, x: np.ndarray, p: np.ndarray) -> tuple
         path = system.states[hit[1]]
         found.append((hit[0], RangeViolation("nonfinite", path, _owner(system, path), float(x[hit]), float("nan"),
                                              hit[1])))
-    cs, col, e0, kp, pv, nom = _state_check_arrays(system)
+    cs, col, e0, kp, pv, air, nom = _state_check_arrays(system)
+    pv = np.where((air >= 0) & (p[np.maximum(air, 0)] == 0.0), -1, pv)   # gas release off: no floor
     vacuum = None
     if cs:
         with np.errstate(invalid="ignore", over="ignore"):
@@ -245,7 +258,8 @@ def trajectory_in_range(system: System, xs: np.ndarray, xn: np.ndarray, p: np.nd
     lo, hi = xs.min(axis=0), xs.max(axis=0)
     if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))):
         return False
-    cs, col, e0, kp, pv, nom = _state_check_arrays(system)
+    cs, col, e0, kp, pv, air, nom = _state_check_arrays(system)
+    pv = np.where((air >= 0) & (p[np.maximum(air, 0)] == 0.0), -1, pv)   # gas release off: no floor
     if not cs:
         return True
     has_e = e0 >= 0
