@@ -171,3 +171,48 @@ def test_pressure_force_refuses_bad_settings():
             PressureForce(direction=bad)
     with pytest.raises(ParameterError, match=r"push\.A"):
         hn.compile(pressure_force_bench(A=0.0))
+
+
+def stopped_mass_bench(F: float = 5.0, m: float = 0.01, **stop) -> hn.Circuit:
+    from hydronet.components.mechanics_extra import StoppedMass
+    c = hn.Circuit("stopped")
+    body = c.add("mass", StoppedMass(m=m, **stop))
+    force = c.add("force", ConstantForce(F=F))
+    c.connect(force.flange, body.a)
+    return c
+
+
+def test_stopped_mass_stiffness_follows_a_sweep_of_its_mass():
+    # the rest penetration F/(m*(2*pi*f)^2) uses the swept mass, not a copy of the default
+    # (penetrations beyond eps_stop = 1e-6 m, where the contact spring is linear)
+    system = hn.compile(stopped_mass_bench(F=20.0, m=0.01, f_stop=2000.0, x_max=1e-3))
+    for m in (0.01, 0.04):
+        res = hn.simulate(system, 0.03, params={"mass.m": m}, rtol=1e-10, atol=1e-12)
+        assert res.final("mass.a.s") == pytest.approx(1e-3 + 20.0 / (m * (2 * math.pi * 2000.0) ** 2), rel=1e-9)
+    # and the contact rings at f_stop whatever the mass (it would drift as 1/sqrt(m) with a fixed k)
+    for m in (0.02, 0.08):
+        k = m * (2 * math.pi * 1500.0) ** 2
+        x_eq = 1e-3 + 20.0 / k
+        c = stopped_mass_bench(F=20.0, m=0.02, f_stop=1500.0, zeta_stop=0.0, x_max=1e-3)
+        res = hn.simulate(hn.compile(c), 0.01, params={"mass.m": m}, start={"mass.a.s": x_eq, "mass.v": 0.01},
+                          rtol=1e-10, atol=1e-12, n_points=20001)
+        y = res["mass.a.s"] - x_eq
+        up = np.where((y[:-1] < 0) & (y[1:] >= 0))[0]
+        assert 1.0 / np.mean(np.diff(res.t[up])) == pytest.approx(1500.0, rel=1e-3)
+
+
+def test_stopped_mass_equals_a_mass_with_an_end_stop_at_the_same_mass():
+    a = hn.simulate(hn.compile(stopped_mass_bench(F=5.0, m=0.01, x_max=1e-3)), 0.02, rtol=1e-10, atol=1e-12,
+                    n_points=201)
+    b = hn.simulate(hn.compile(stop_bench(F=5.0, m=0.01, x_max=1e-3)), 0.02, rtol=1e-10, atol=1e-12, n_points=201)
+    assert np.allclose(a["mass.a.s"], b["mass.a.s"], rtol=1e-7, atol=1e-12)
+
+
+def test_end_stop_with_a_given_stiffness_needs_no_mass():
+    c = stop_bench(F=5.0, m=0.01, x_max=1e-3, law="stiffness", k_contact=2e6, d_contact=400.0)
+    system = hn.compile(c)
+    for m in (0.01, 0.1):          # the body's mass changes, the stiffness is the stop's own
+        res = hn.simulate(system, 0.1, params={"mass.m": m}, rtol=1e-10, atol=1e-12)
+        assert res.final("mass.a.s") == pytest.approx(1e-3 + 5.0 / 2e6, rel=1e-9)
+    with pytest.raises(ParameterError, match="law must be"):
+        EndStop(law="mass")

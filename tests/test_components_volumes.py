@@ -77,3 +77,20 @@ def test_bad_parameters_are_refused():
         hn.compile(c)
     with pytest.raises(ParameterError, match="direction"):
         PistonVolume(direction=0)
+
+
+@pytest.mark.parametrize("direction", [1, -1])
+def test_ambient_pressure_on_the_dry_side_makes_the_force_gauge(direction):
+    # a piston with the atmosphere behind it settles where the spring takes A*(p - p_amb)
+    c = piston_on_spring(direction=direction)
+    c.pv.set_parameter("p_amb", 1e5)
+    res = hn.simulate(hn.compile(c), 0.3, rtol=1e-10, atol=1e-12)
+    x, p = res.final("mass.a.s"), res.final("pv.port.p")
+    assert direction * (p - 1e5) * 1e-4 == pytest.approx(1e5 * x, rel=1e-7)
+    assert np.allclose(-res["pv.flange.f"], direction * (res["pv.port.p"] - 1e5) * 1e-4, rtol=1e-12)
+    # at ambient pressure no force at all; the default p_amb = 0 keeps the absolute force
+    system = hn.compile(piston_on_spring(direction=direction, p0=1e5))
+    at_rest = hn.simulate(system, 0.01, params={"pv.p_amb": 1e5}, rtol=1e-10, atol=1e-12)
+    assert np.allclose(at_rest["mass.a.s"], 0.0, atol=1e-15)
+    pushed = hn.simulate(system, 0.3, rtol=1e-10, atol=1e-12)
+    assert direction * pushed.final("pv.port.p") * 1e-4 == pytest.approx(1e5 * pushed.final("mass.a.s"), rel=1e-7)

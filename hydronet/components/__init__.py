@@ -36,3 +36,22 @@ from .pumps import VaneCamRing
 from .valves import RegulatorValve
 
 __all__ += ["PressureForce", "VaneCamRing", "RegulatorValve"]
+
+from .directional import DirectionalValve32, DirectionalValve42, DirectionalValve43, ProportionalValve43, ServoValve43
+from .pressure_valves import (CounterbalanceValve, FlowControlValve, PilotOperatedCheckValve, PressureReducingValve,
+                              ShuttleValve, rated_area)
+
+__all__ += ["DirectionalValve32", "DirectionalValve42", "DirectionalValve43", "ProportionalValve43", "ServoValve43",
+            "CounterbalanceValve", "FlowControlValve", "PilotOperatedCheckValve", "PressureReducingValve",
+            "ShuttleValve", "rated_area"]
+
+from .cylinders import Cylinder
+from .friction import Friction
+from .mechanics_extra import StoppedMass
+from .motors import HydraulicMotor, ShaftPump
+from .rotational import (AngleSensor, ConstantSpeed, ConstantTorque, FixedRotation, Inertia, RotationalDamper,
+                         RotationalFriction, RotationalSpring, SpeedSensor, Torque, TorqueSensor)
+
+__all__ += ["Cylinder", "Friction", "StoppedMass", "HydraulicMotor", "ShaftPump", "AngleSensor", "ConstantSpeed",
+            "ConstantTorque", "FixedRotation", "Inertia", "RotationalDamper", "RotationalFriction", "RotationalSpring",
+            "SpeedSensor", "Torque", "TorqueSensor"]

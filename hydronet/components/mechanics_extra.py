@@ -1,10 +1,18 @@
-"""Contact and sensing for 1-D translational mechanics: end stops, position/velocity/force sensors
-and a pressure force on a flange.
+"""Contact and sensing for 1-D translational mechanics: end stops, a mass with built-in stops,
+position/velocity/force sensors and a pressure force on a flange.
 
-The contact law is shared by every component with stops (``EndStop``, ``SpoolBody``,
-``PressureControlValve``, ``Clutch``): a penalty spring with damping only while penetrating, C1
-in the position and exactly zero away from the stop (no spurious force outside contact), with
-its stiffness set from a contact frequency and the stopped mass rather than from a time step.
+The contact law is shared by every component with stops (``EndStop``, ``StoppedMass``,
+``SpoolBody``, ``PressureControlValve``, ``Clutch``, ``Cylinder``): a penalty spring with damping
+only while penetrating, C1 in the position and exactly zero away from the stop (no spurious force
+outside contact), with its stiffness set from a contact frequency and the stopped mass rather than
+from a time step (or given directly).
+
+Which mass sets the stiffness: a component's equations see only its own parameters, so an
+:class:`EndStop` on a separate :class:`~hydronet.components.Mass` holds its own copy ``m`` of the
+body's mass; sweeping ``mass.m`` alone leaves the stop stiffness (and so the contact frequency) of
+the old mass. :class:`StoppedMass` -- the mass with its stops in one component -- sets the stiffness
+from the very parameter that sets the inertia, so it follows every sweep; ``EndStop(law="stiffness")``
+takes the contact stiffness and damping directly (a stop property that needs no mass at all).
 """
 from __future__ import annotations
 
@@ -16,10 +24,11 @@ import casadi as ca
 from ..core import Component, Eq, Flange, HydraulicPort, Parameter, RealOutput, Require, der
 from ..errors import ParameterError
 from .base import FlangeTwoPort
+from .mechanics import Mass
 
 __all__ = ["smooth_ramp", "smooth_unit_step", "clip_negative", "contact_force", "contact_stiffness", "contact_damping",
            "StopParameters",
-           "EndStop", "PositionSensor", "VelocitySensor", "ForceSensor", "PressureForce"]
+           "EndStop", "StoppedMass", "PositionSensor", "VelocitySensor", "ForceSensor", "PressureForce"]
 
 
 def smooth_unit_step(x: Any, eps: Any) -> Any:
@@ -108,11 +117,15 @@ class StopParameters:
         """Mass [kg] that sets the contact stiffness (abstract: the class using the stops defines it)."""
         raise NotImplementedError(f"{type(self).__name__} must define stop_mass()")
 
+    def stop_coefficients(self) -> tuple[Any, Any]:
+        """Contact stiffness [N/m] and damping [N s/m]: ``m*(2*pi*f_stop)^2`` and
+        ``2*zeta_stop*m*2*pi*f_stop`` with ``m = stop_mass()``."""
+        m = self.stop_mass()
+        return contact_stiffness(m, self.f_stop), contact_damping(m, self.f_stop, self.zeta_stop)
+
     def stop_force(self, x: Any, v: Any) -> Any:
         """Net force [N] of both stops on the body at position ``x`` moving at ``v`` (+ pushes +x)."""
-        m = self.stop_mass()
-        k = contact_stiffness(m, self.f_stop)
-        d = contact_damping(m, self.f_stop, self.zeta_stop)
+        k, d = self.stop_coefficients()
         lower = contact_force(self.x_min - x, -v, k, d, self.eps_stop)
         upper = contact_force(x - self.x_max, v, k, d, self.eps_stop)
         return lower - upper
@@ -129,7 +142,13 @@ class EndStop(StopParameters, Component):
 
     Force on the body: ``F = F_c(x_min - s, -v) - F_c(s - x_max, v)`` with the penalty law of
     :func:`contact_force`, stiffness ``k = m*(2*pi*f_stop)^2``, damping ``2*zeta_stop*m*2*pi*f_stop``
-    (only while in contact); ``s``, ``v``: flange position and velocity.
+    (only while in contact); ``s``, ``v``: flange position and velocity. With ``law="stiffness"``
+    the stiffness and damping are the parameters ``k_contact`` and ``d_contact`` instead.
+
+    ``m`` is this component's own copy of the stopped body's mass (it cannot read the parameter of
+    the :class:`~hydronet.components.Mass` it touches): when you sweep the body's mass, sweep
+    ``m`` with it, use :class:`StoppedMass` (one parameter for both), or give the stiffness
+    directly with ``law="stiffness"``.
 
     Ports
     -----
@@ -139,22 +158,45 @@ class EndStop(StopParameters, Component):
     Parameters
     ----------
     m : float
-        Mass of the stopped body [kg], > 0, default 0.01 (sets the contact stiffness).
+        Mass of the stopped body [kg], > 0, default 0.01 (sets the contact stiffness; ``law="frequency"``).
     x_min, x_max : float
         Stop positions [m], ``x_min < x_max``; defaults -1e-3 and 1e-3.
     f_stop : float
-        Contact frequency [Hz], > 0, default 2000.
+        Contact frequency [Hz], > 0, default 2000 (``law="frequency"``).
     zeta_stop : float
-        Damping ratio in contact [-], >= 0, default 0.7.
+        Damping ratio in contact [-], >= 0, default 0.7 (``law="frequency"``).
     eps_stop : float
         Smoothing width of the contact [m], > 0, default 1e-6 (at most a tenth of the travel).
+    k_contact : float
+        Contact stiffness [N/m], > 0, default 1e6 (``law="stiffness"``).
+    d_contact : float
+        Contact damping [N s/m], >= 0, default 0 (``law="stiffness"``).
+
+    Other Parameters
+    ----------------
+    law : {"frequency", "stiffness"}
+        Constructor option: stiffness and damping from ``m``, ``f_stop``, ``zeta_stop`` (default),
+        or given as ``k_contact``, ``d_contact``.
     """
 
     flange = Flange("stopped body")
     m = Parameter(0.01, "kg", positive=True, description="mass of the stopped body")
+    k_contact = Parameter(1e6, "N/m", positive=True, description="contact stiffness (law='stiffness')")
+    d_contact = Parameter(0.0, "N*s/m", bounds=(0.0, None), description="contact damping (law='stiffness')")
+
+    def __init__(self, *, law: str = "frequency", **kwargs: Any) -> None:
+        if law not in ("frequency", "stiffness"):
+            raise ParameterError(f"EndStop: law must be 'frequency' or 'stiffness', got {law!r}")
+        self.law = law
+        super().__init__(**kwargs)
 
     def stop_mass(self) -> Any:
         return self.m
+
+    def stop_coefficients(self) -> tuple[Any, Any]:
+        if self.law == "stiffness":
+            return self.k_contact, self.d_contact
+        return super().stop_coefficients()
 
     def constraints(self) -> list[Require]:
         return self.stop_constraints()
@@ -163,6 +205,54 @@ class EndStop(StopParameters, Component):
         s = self.flange.s
         # the force on the body is -flange.f (sum at the node)
         return [Eq(-self.flange.f, self.stop_force(s, der(s)))]
+
+
+class StoppedMass(StopParameters, Mass):
+    """Sliding mass with two smooth end stops, its contact stiffness set by its own mass.
+
+    ``m*dv/dt = a.f + b.f + F_stop(s, v)``, ``ds/dt = v``, both flanges at ``s``; ``F_stop`` the
+    :class:`EndStop` law with ``k = m*(2*pi*f_stop)^2`` and ``d = 2*zeta_stop*m*2*pi*f_stop``. Because
+    one parameter ``m`` sets inertia and stiffness, a sweep of ``m`` keeps the contact frequency at
+    ``f_stop`` (a :class:`~hydronet.components.Mass` with a separate :class:`EndStop` keeps the
+    stiffness of the stop's copy of the mass).
+
+    Ports
+    -----
+    a, b : Flange
+        The two sides of the body.
+
+    Parameters
+    ----------
+    m : float
+        Mass [kg], > 0, default 1.
+    x_min, x_max : float
+        Stop positions [m], ``x_min < x_max``; defaults -1e-3 and 1e-3.
+    f_stop : float
+        Contact frequency [Hz], > 0, default 2000.
+    zeta_stop : float
+        Damping ratio in contact [-], >= 0, default 0.7.
+    eps_stop : float
+        Smoothing width [m], > 0, default 1e-6 (at most a tenth of the travel).
+
+    Other Parameters
+    ----------------
+    s0, v0 : float, optional
+        Constructor options: initial position [m] and velocity [m/s].
+    v : float
+        Variable (state): velocity [m/s].
+    """
+
+    def stop_mass(self) -> Any:
+        return self.m
+
+    def constraints(self) -> list[Require]:
+        return self.stop_constraints()
+
+    def equations(self) -> Iterable[Eq]:
+        s = self.a.s
+        return [Eq(der(s), self.v),
+                Eq(self.m * der(self.v), self.a.f + self.b.f + self.stop_force(s, self.v)),
+                Eq(self.b.s, s)]
 
 
 class PositionSensor(Component):

@@ -16,8 +16,16 @@ class PistonVolume(Component):
 
         (V0 + direction*A*x)/E(p) * dp/dt = port.q - direction*A*dx/dt
 
-    and the pressure force on the piston, ``direction*p*A`` in the +x direction (absolute pressure:
-    put a second chamber or a constant force on the other side of the piston). ``x = flange.s``.
+    and the force on the piston in the +x direction (``x = flange.s``), the chamber pressure on the
+    wet face less the pressure ``p_amb`` on the dry face of the same area::
+
+        F = -flange.f = direction*A*(p - p_amb)
+
+    Pressures in hydronet are absolute: with the default ``p_amb = 0`` the force is the absolute
+    pressure force (the behaviour before ``p_amb`` existed; put a second chamber or a constant force
+    on the other side); ``p_amb = 1e5`` gives the gauge force of a piston with the atmosphere behind
+    it. For a rod, the atmosphere acts on the rod cross-section only: see
+    :class:`~hydronet.components.cylinders.Cylinder`, which has both chambers and the rod.
     Keep ``x`` inside ``V0 + direction*A*x > 0`` (an :class:`EndStop` does).
 
     Ports
@@ -33,6 +41,8 @@ class PistonVolume(Component):
         Volume at ``x = 0`` [m^3], > 0, default 1e-5.
     A : float
         Piston area [m^2], > 0, default 1e-4.
+    p_amb : float
+        Pressure on the dry side of the piston [Pa], default 0 (absolute force).
 
     Other Parameters
     ----------------
@@ -49,9 +59,10 @@ class PistonVolume(Component):
     flange = Flange("piston")
     V0 = Parameter(1e-5, "m^3", positive=True, description="volume at x = 0")
     A = Parameter(1e-4, "m^2", positive=True, description="piston area")
+    p_amb = Parameter(0.0, "Pa", description="pressure on the dry side of the piston")
 
     def __init__(self, *, direction: int = 1, p0: float | None = None, **kwargs) -> None:
-        if direction not in (1, -1):
+        if isinstance(direction, bool) or direction not in (1, -1):
             raise ParameterError(f"PistonVolume: direction must be +1 or -1, got {direction!r}")
         self.direction = direction
         super().__init__(**kwargs)
@@ -64,4 +75,4 @@ class PistonVolume(Component):
         volume = self.V0 + sa * x
         return [Eq(volume / self.fluid.bulk_modulus(p) * der(p), self.port.q - sa * der(x)),
                 # -flange.f is the force on the piston's body (node sum)
-                Eq(-self.flange.f, sa * p)]
+                Eq(-self.flange.f, sa * (p - self.p_amb))]

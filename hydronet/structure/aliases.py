@@ -222,9 +222,13 @@ def _no_reference(flat: FlatModel, eq: FlatEquation, vs: list[str], members: lis
     """A closed ring of rigid flow (force) relations: an island of two-ports that only see
     differences of pressure (position), so nothing fixes its level."""
     comps = sorted({flat.variables[m].owner for m in members})
-    if _port_kind(flat, vs[0]) == "translational":
+    port_kind = _port_kind(flat, vs[0])
+    if port_kind == "translational":
         what, fix = ("position reference", "nothing fixes where it is (no Fixed point, position source or "
                      "Mass on it). Connect a Fixed (or a Mass) to one of its flanges")
+    elif port_kind == "rotational":
+        what, fix = ("angle reference", "nothing fixes its angle (no FixedRotation, speed source or Inertia on "
+                     "it). Connect a FixedRotation (or an Inertia) to one of its shaft flanges")
     else:
         what, fix = ("pressure reference", "nothing fixes its pressure level (no Tank, pressure source or "
                      "Volume on it). Connect a Tank (or a Volume) to one of its nodes")
@@ -255,8 +259,12 @@ def _two_fix(flat: FlatModel, eq: FlatEquation, first: FlatEquation, second: Fla
         port = closed[0].label.split(" = ", 1)[0].rsplit(".", 1)[0]
         src = source[0].owner
         kind = type(flat.components[src]).__name__ if src in flat.components else "component"
-        if _port_kind(flat, vs[0]) == "translational":
+        port_kind = _port_kind(flat, vs[0])
+        if port_kind == "translational":
             quantity, state, fix = "force", "free: zero force", "a Mass, a Spring or a Fixed point"
+        elif port_kind == "rotational":
+            quantity, state, fix = ("torque", "free: zero torque",
+                                    "an Inertia, a RotationalSpring or a FixedRotation")
         else:
             quantity, state, fix = "flow", "closed: zero flow", "a Volume, a Tank or a resistance leading to one"
         if port.startswith(src + "."):

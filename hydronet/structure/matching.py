@@ -88,25 +88,38 @@ def match(inc: Incidence, *, states: set[str], owner_of: dict[str, str]) -> list
                          over=over, under=under)
 
 
+#: per mechanical domain: (the moving body, a compliance, a force-like source) for the advice
+_MECHANICAL = {"translational": ("a position source driving a mass", "a Spring/Damper",
+                                 "a force (ConstantForce, Force)"),
+               "rotational": ("a speed or angle source (ConstantSpeed) driving an inertia",
+                              "a RotationalSpring/RotationalDamper", "a torque (ConstantTorque, Torque)")}
+
+
 def _high_index(eqs: list[FlatEquation], states: set[str], over: dict, under: dict) -> HighIndexError:
     """The error for equations that relate states only, with advice for the states' domain:
-    capacitances joined rigidly (hydraulic) or a prescribed position driving a mass (translational)."""
+    capacitances joined rigidly (hydraulic) or a prescribed position (angle) driving a mass (inertia)
+    in translational (rotational) mechanics."""
     comps = sorted({e.owner for e in eqs} - {"connect"})
     sts = sorted({s.name() for e in eqs for s in ca.symvar(e.residual) if s.name() in states})
     fixers = sorted({f for e in eqs for f in getattr(e, "fixed_by", ())})
     domains = {d for e in eqs for d in getattr(e, "domain", "").split("+") if d}
     who = ", ".join(comps) or "the connections"
-    if domains == {"translational"}:
+    mech = [d for d in _MECHANICAL if d in domains]
+    if domains and domains <= set(_MECHANICAL):
         cause = (f"{', '.join(fixers)} prescribe{'s' if len(fixers) == 1 else ''} the motion of {who}" if fixers
                  else f"the equations of {who} fix the motion")
+        advice = "; ".join(f"{_MECHANICAL[d][0]} needs a compliance: put {_MECHANICAL[d][1]} between them, or "
+                           f"prescribe {_MECHANICAL[d][2]} instead of a {'position' if d == 'translational' else 'speed'}"
+                           for d in mech)
         return HighIndexError(
-            f"high index: {cause}, which constrains the states {', '.join(sts)} algebraically (index > 1): a "
-            "position source driving a mass needs a compliance: put a Spring/Damper between them, or prescribe "
-            "a force (ConstantForce, Force) instead of a position", over=over, under=under)
+            f"high index: {cause}, which constrains the states {', '.join(sts)} algebraically (index > 1): {advice}",
+            over=over, under=under)
     advice = ("put a resistance (Orifice, LaminarResistance) between them, or merge them into one Volume")
-    if "translational" in domains:
-        advice += ("; where a prescribed position drives a mass, put a Spring/Damper between them or prescribe "
-                   "a force")
+    for d in mech:
+        body = "mass" if d == "translational" else "inertia"
+        what = "position" if d == "translational" else "speed"
+        advice += (f"; where a prescribed {what} drives a{'n' if body == 'inertia' else ''} {body}, put "
+                   f"{_MECHANICAL[d][1]} between them or prescribe {_MECHANICAL[d][2].split(' (')[0]}")
     by = f" (with the values prescribed by {', '.join(fixers)})" if fixers else ""
     return HighIndexError(
         f"high index: the equations of {who} constrain the states {', '.join(sts)} algebraically{by} (index > 1, "
