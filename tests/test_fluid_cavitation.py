@@ -111,3 +111,22 @@ def test_gas_release_is_a_tunable_parameter(sink):
         warnings.simplefilter("ignore", CavitationWarning)
         r = hn.simulate(sink, t_end=1.0, params={"fluid.air_release": 0.0})
     assert r["vol.port.p"][-1] < 0
+
+
+def test_heavy_cylinder_reversal_stays_above_vapour_pressure():
+    """A 2 t load on the cylinder drive stopped and reversed by a closed-centre valve: the
+    chamber the piston runs away from cavitates at p_vap instead of going to -290 bar absolute,
+    and the rod retracts no faster on average than the pump can fill the rod side (Q/A_rod)."""
+    from hydronet.circuits.cylinder_drive import _settings, cylinder_drive, drive_metrics
+    settings = dict(m_load=2000.0, sigma=200.0, t_ramp=0.005)
+    c = cylinder_drive(**settings)
+    r = hn.simulate(hn.compile(c), 1.1, n_points=2201)
+    p_min = min(r["cylinder.p_A"].min(), r["cylinder.p_B"].min())
+    assert F.p_vap < p_min < F.p_release                    # it does cavitate, and stays physical
+    m = drive_metrics(r, _settings(settings))
+    assert 0 < m.retract_speed <= 1.01 * m.retract_expected
+    c_off = cylinder_drive(**settings)
+    c_off.fluid = Fluid(air_release=0.0)
+    with pytest.warns(CavitationWarning):
+        r_off = hn.simulate(hn.compile(c_off), 1.1, n_points=2201)
+    assert r_off["cylinder.p_A"].min() < -1e6               # the old behaviour: far below vacuum
