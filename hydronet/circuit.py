@@ -28,9 +28,14 @@ class Circuit:
 
     Examples
     --------
+    >>> from hydronet.components import FlowSource, Orifice, Tank, Volume
     >>> c = Circuit("demo")
-    >>> vol = c.add("vol", Volume(V=1e-4))           # doctest: +SKIP
-    >>> c.connect(src.port, vol.port)                # doctest: +SKIP
+    >>> src, vol = c.add("src", FlowSource(q=1e-4)), c.add("vol", Volume(V=1e-4))
+    >>> orifice, tank = c.add("orifice", Orifice(A=2e-6)), c.add("tank", Tank())
+    >>> c.connect(src.port, vol.port, orifice.a)
+    >>> c.connect(orifice.b, tank.port)
+    >>> c
+    <Circuit demo: 4 components, 2 connections>
     """
 
     def __init__(self, name: str = "circuit", *, fluid: Any = None, description: str = "") -> None:
@@ -110,6 +115,10 @@ class Circuit:
             if port.owner is comp:
                 return f"{name}.{port.name}"
         return port.path
+
+    def _repr_html_(self) -> str:
+        from .notebook import circuit_html
+        return circuit_html(self)
 
     def draw(self, path: Any = None, **kwargs: Any) -> Any:
         """Draw the circuit (components, ports, connections by domain) and write it to ``path``;

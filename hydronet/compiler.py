@@ -40,7 +40,7 @@ def compile(circuit: Circuit, *, name: str | None = None) -> System:  # noqa: A0
     ------
     ParameterError
         A parameter value outside its physical range (component and parameter named).
-    ModelError, ConnectionError_, StructureError, HighIndexError
+    ModelError, ``ConnectionError_``, StructureError, HighIndexError
         Unbalanced components, bad connections, structurally singular or high-index equations
         (all are ``ValueError`` subclasses).
     """
@@ -176,7 +176,7 @@ def _build(flat: FlatModel, name: str, lowered: tuple) -> System:
     units.update({k: fp.declaration.unit for k, fp in flat.parameters.items()})
     desc = {k: v.description for k, v in flat.variables.items()}
     desc.update({k: fp.declaration.description for k, fp in flat.parameters.items()})
-    return System(
+    system = System(
         name=name, states=states, algebraics=list(solved.tears), parameters=param_paths,
         inputs=list(flat.inputs), outputs=output_paths, f_ode=f_ode, g_alg=g_alg, f_out=f_out,
         f_check=f_check, f_show=f_show, f_breaks=f_breaks, constraints=specs,
@@ -193,6 +193,13 @@ def _build(flat: FlatModel, name: str, lowered: tuple) -> System:
         n_equations=len(flat.equations),
         report=structure_report(name, flat, al, solved, states, param_paths),
     )
+    # Model Exchange FMUs (hydronet.fmu.FMUComponent) entered the SX equations as hidden inputs;
+    # they become algebraic unknowns computed by a CasADi callback (MX functions)
+    external = {k: c for k, c in flat.components.items() if getattr(c, "embeds_external_function", False)}
+    if external:
+        from .fmu.embed import embed_external
+        system = embed_external(system, external)
+    return system
 
 
 def structure_report(name: str, flat: FlatModel, al: Any, bl: Any, states: list[str], params: list[str]) -> str:

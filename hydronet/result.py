@@ -8,6 +8,7 @@ import numpy as np
 
 from .errors import FileError, UnknownPathError
 from .util import atomic_write, save_figure, suggest
+from .units import display
 
 __all__ = ["Result"]
 
@@ -88,6 +89,12 @@ class Result:
                 return direct
         return self.values[:, col]
 
+    def _repr_html_(self) -> str:
+        """Jupyter display: summary, the states' start/end/min/max and their plot
+        (:func:`hydronet.notebook.result_html`)."""
+        from .notebook import result_html
+        return result_html(self)
+
     def __contains__(self, path: str) -> bool:
         return path in self._index
 
@@ -121,7 +128,8 @@ class Result:
         return path
 
     def plot(self, *paths: str, ax: Any = None, file: str | Path | None = None, scale: dict | None = None):
-        """Plot paths over time; paths with the same unit share an axis (pressures shown in bar).
+        """Plot paths over time; paths with the same unit share an axis, shown in the units an engineer
+        reads (:data:`hydronet.units.DISPLAY`: pressures in bar, flows in l/min, positions in mm).
 
         Parameters
         ----------
@@ -132,7 +140,7 @@ class Result:
         file : str or Path, optional
             Save the figure there (PNG).
         scale : dict, optional
-            Extra factor per path (e.g. ``{"clutch.x_K": 1e3}``).
+            Extra factor per path, applied on top of the display unit.
         """
         import matplotlib
         if file is not None:
@@ -151,8 +159,8 @@ class Result:
         else:
             fig, axes = ax.figure, [ax] * len(units)
         for a, unit in zip(axes, units):
-            # hydraulics reads pressures in bar; the data (CSV, pandas) stay SI
-            shown, factor = ("bar", 1e-5) if unit == "Pa" else (unit, 1.0)
+            # hydraulics reads pressures in bar, flows in l/min, strokes in mm; the data (CSV, pandas) stay SI
+            shown, factor = display(unit)
             for p in paths:
                 if self.units.get(p, "") == unit:
                     k = (scale or {}).get(p, 1.0) * factor

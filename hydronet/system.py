@@ -185,7 +185,12 @@ class System(SystemLookup):
     _FIELDS = ("name", "states", "algebraics", "parameters", "inputs", "outputs", "f_ode", "g_alg", "f_out",
                "f_check", "f_show", "f_breaks", "constraints", "state_starts", "_z_start", "x_nominal",
                "z_nominal", "p_default", "u_default", "units", "descriptions", "declarations", "owners",
-               "variables", "closed_ports", "fluid_of", "sampled", "n_equations", "compile_time", "_report")
+               "variables", "closed_ports", "fluid_of", "sampled", "n_equations", "compile_time", "_report",
+               "external")
+
+    def _repr_html_(self) -> str:
+        from .notebook import system_html
+        return system_html(self)
 
     def __init__(self, *, name: str, states: list[str], algebraics: list[str], parameters: list[str],
                  inputs: list[str], outputs: list[str], f_ode: ca.Function, g_alg: ca.Function,
@@ -195,7 +200,7 @@ class System(SystemLookup):
                  units: dict[str, str], descriptions: dict[str, str], declarations: dict[str, Any],
                  owners: dict[str, str], variables: dict[str, Any], closed_ports: list[str],
                  fluid_of: dict[str, str], sampled: dict[str, Any], n_equations: int, report: str,
-                 compile_time: float = 0.0) -> None:
+                 compile_time: float = 0.0, external: dict[str, Any] | None = None) -> None:
         put = object.__setattr__
         put(self, "name", name)
         put(self, "states", list(states))
@@ -214,7 +219,8 @@ class System(SystemLookup):
         put(self, "p_default", _frozen_array(p_default))
         put(self, "u_default", _frozen_array(np.zeros(len(inputs))))
         for k, v in (("units", units), ("descriptions", descriptions), ("declarations", declarations),
-                     ("owners", owners), ("variables", variables), ("fluid_of", fluid_of), ("sampled", sampled)):
+                     ("owners", owners), ("variables", variables), ("fluid_of", fluid_of), ("sampled", sampled),
+                     ("external", external or {})):
             put(self, k, dict(v))
         put(self, "closed_ports", list(closed_ports))
         put(self, "n_equations", int(n_equations))
@@ -247,9 +253,15 @@ class System(SystemLookup):
             from .errors import ModelError
             raise ModelError(f"{self.name}: a System with co-simulated blocks ({', '.join(self.sampled)}) cannot "
                              "be pickled: the blocks hold live external state; send the circuit builder instead")
+        if self.external:       # Model Exchange FMUs (hydronet.fmu.FMUComponent): CasADi callbacks in f_ode
+            from .errors import ModelError
+            raise ModelError(f"{self.name}: a System with Model Exchange FMU component(s) ({', '.join(self.external)}) "
+                             "cannot be pickled: its equations call the loaded FMU through a CasADi callback; send "
+                             "the circuit builder instead and compile in the other process")
         return {k: getattr(self, k) for k in self._FIELDS}
 
     def __setstate__(self, state: dict) -> None:
+        object.__setattr__(self, "external", {})      # states pickled before the field existed
         for k, v in state.items():
             object.__setattr__(self, k, v)
         self._init_derived()
@@ -268,17 +280,25 @@ class System(SystemLookup):
 
     @property
     def sampled_blocks(self) -> list[str]:
-        """Paths of co-simulated blocks (``SampledBlock``), whose outputs are held by ``simulate``."""
-        return list(self.sampled)
+        """Paths of components computed outside the symbolic equations: co-simulated blocks
+        (``SampledBlock``, whose outputs ``simulate`` holds) and Model Exchange FMU components
+        (``FMUComponent``, CasADi callbacks); what FMU export refuses, naming them."""
+        return list(self.sampled) + list(self.external)
 
     def refuse_sampled_blocks(self, what: str) -> None:
         """Raise when the system contains co-simulated blocks: only ``simulate`` steps them."""
-        blocks = self.sampled_blocks
+        blocks = list(self.sampled)
         if blocks:
             from .errors import ModelError
             raise ModelError(f"{self.name}: {what} is not possible with the co-simulated block(s) "
                              f"{', '.join(blocks)}: their outputs exist only while simulate() steps them; "
                              "use the block's native equations (a hydronet component) instead")
+        if self.external:       # FMUComponent: the DAE is MX with callbacks, the analyses need SX
+            from .errors import ModelError
+            raise ModelError(f"{self.name}: {what} is not possible with the Model Exchange FMU component(s) "
+                             f"{', '.join(self.external)}: their equations are an external function (a CasADi "
+                             "callback) without symbolic expressions; simulate() with cvodes, bdf, radau or lsoda "
+                             "integrates them")
 
     # -- parameters -------------------------------------------------------------------------
     def param_vector(self, params: dict[str, float] | None = None) -> np.ndarray:

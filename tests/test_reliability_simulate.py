@@ -208,3 +208,23 @@ def test_clean_run_has_no_warning(drain):
         warnings.simplefilter("error")
         res = hn.simulate(drain, 0.05, n_points=11)
     assert np.all(np.isfinite(res.values))
+
+
+def test_range_guards_on_a_system_without_parameters():
+    """A system with no parameter at all (no fluid) passes the trajectory checks (used to IndexError)."""
+    from hydronet.solvers.operating_range import trajectory_in_range, trajectory_violations
+
+    class Decay(hn.Component):
+        x = hn.Variable(1.0)
+
+        def equations(self):
+            return [hn.Eq(hn.der(self.x), -self.x)]
+
+    c = hn.Circuit("bare")
+    c.add("d", Decay())
+    system = hn.compile(c)
+    assert system.parameters == [] or len(system.p_default) == 0
+    x = np.array([[1.0], [0.5]])
+    assert trajectory_violations(system, x, system.p_default) == (None, None)
+    assert trajectory_in_range(system, x, np.ones(1), system.p_default)
+    assert hn.simulate(system, 1.0).final("d.x") == pytest.approx(np.exp(-1.0), rel=1e-5)

@@ -39,3 +39,18 @@ def test_cli_prints_results_in_datasheet_units(capsys):
     assert main(["simulate", "pressure_control_valve", "--t-end", "0.01", "--n-points", "3"]) == 0
     out = capsys.readouterr().out
     assert "[Pa] =" in out and "[bar]" in out
+
+
+def test_plots_show_datasheet_units_with_the_data_scaled():
+    import numpy as np
+    from hydronet.components import Orifice, Tank, Volume
+    c = hn.Circuit("drain")
+    v, o, t = c.add("v", Volume(V=1e-4, p0=50 * u.bar)), c.add("o", Orifice()), c.add("t", Tank())
+    c.connect(v.port, o.a)
+    c.connect(o.b, t.port)
+    res = hn.simulate(hn.compile(c), 0.01, n_points=11)
+    fig = res.plot("v.port.p", "o.a.q")
+    labels = [a.get_ylabel() for a in fig.axes]
+    assert labels == ["[bar]", "[l/min]"]
+    np.testing.assert_allclose(fig.axes[0].lines[0].get_ydata(), res["v.port.p"] / u.bar)
+    np.testing.assert_allclose(fig.axes[1].lines[0].get_ydata(), res["o.a.q"] / u.lpm)

@@ -279,6 +279,10 @@ class Modes:
     right_vectors: np.ndarray
     modes: list[Mode] = field(default_factory=list)
 
+    def _repr_html_(self) -> str:
+        from ..notebook import analysis_html
+        return analysis_html(self)
+
     @property
     def max_real(self) -> float:
         """Largest real part [1/s] (the stability margin; < 0 is asymptotically stable)."""
@@ -391,6 +395,10 @@ class LinearModel:
     xdot0: np.ndarray
     x_nominal: np.ndarray
     op: OperatingPoint | None = None
+
+    def _repr_html_(self) -> str:
+        from ..notebook import analysis_html
+        return analysis_html(self)
 
     @property
     def nx(self) -> int:

@@ -100,6 +100,10 @@ class StabilityMap:
     backend: str = "serial"
     line_times: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
+    def _repr_html_(self) -> str:
+        from ..notebook import analysis_html
+        return analysis_html(self)
+
     @property
     def shape(self) -> tuple[int, ...]:
         return self.max_real.shape

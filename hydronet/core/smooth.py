@@ -38,7 +38,7 @@ def _sqrt(x: Any) -> Any:
 
 
 def smooth_abs(x: Any, eps: Any) -> Any:
-    """``sqrt(x^2 + eps^2)``: |x| rounded within ``eps`` of zero (numpy or CasADi values)."""
+    """``sqrt(x^2 + eps^2)``: ``|x|`` rounded within ``eps`` of zero (numpy or CasADi values)."""
     return _sqrt(x * x + eps * eps)
 
 

@@ -15,7 +15,7 @@ Example::
     circuit.connect(sensor.p, ctrl.error_u2)
     circuit.connect(ctrl.pi_y, valve.F_M)
 
-Model Exchange is not embedded: see :meth:`FMUBlock.component`.
+A Model Exchange FMU joins a circuit's DAE as :class:`hydronet.fmu.component.FMUComponent`.
 """
 from __future__ import annotations
 
@@ -36,7 +36,7 @@ from ..errors import ParameterError
 from .check import read_model_description_xml, require_binary
 from .errors import FMUError, NotAnFMUError, UnsupportedFeatureError, VariableNameError
 
-__all__ = ["FMUBlock", "FMUPort", "FMUSampledBlock"]
+__all__ = ["FMUBlock", "FMUPort", "FMUSampledBlock", "FMUInstance"]
 
 _REAL_TYPES = ("Real", "Float64", "Float32")
 _INT_TYPES = ("Integer", "Enumeration", "Int8", "UInt8", "Int16", "UInt16", "Int32", "UInt32", "Int64", "UInt64")
@@ -401,9 +401,9 @@ class FMUBlock:
         Raises
         ------
         UnsupportedFeatureError
-            Model Exchange (asked for, or the only interface of the FMU): the engine compiles a
-            circuit into CasADi SX expressions and cannot call an external function (the FMU's
-            ``fmi2GetDerivatives``) inside the circuit's equations.
+            Model Exchange (asked for, or the only interface of the FMU): a Model Exchange FMU joins
+            a circuit as :class:`hydronet.fmu.component.FMUComponent` (its states become states of
+            the circuit's DAE).
         FMUError
             No communication step (neither ``step=`` nor a DefaultExperiment stepSize).
         """
@@ -411,12 +411,11 @@ class FMUBlock:
             raise ParameterError(f"interface must be 'CoSimulation' or 'ModelExchange', got {interface!r}")
         if interface == "ModelExchange" or "CoSimulation" not in self.kinds:
             raise UnsupportedFeatureError(
-                f"FMUBlock({self.path.name}): Model Exchange cannot be integrated with the circuit: the engine "
-                "compiles the circuit's equations into CasADi SX expressions, and a Model Exchange FMU would "
-                "be an external function (fmi2GetDerivatives, with its states appended to the circuit's) "
-                "inside them, which needs MX / CasADi Callback support in the engine. "
-                + ("Use its Co-Simulation interface instead." if "CoSimulation" in self.kinds else
-                   "This FMU has no Co-Simulation interface; export it with CoSimulation."))
+                f"FMUBlock({self.path.name}): FMUBlock co-simulates the Co-Simulation interface; a Model Exchange "
+                "FMU is an external function inside the circuit's equations: add it with "
+                f"hydronet.fmu.FMUComponent('{self.path.name}') (its states join the circuit's DAE). "
+                + ("Or use its Co-Simulation interface with FMUBlock." if "CoSimulation" in self.kinds else
+                   "This FMU has no Co-Simulation interface for FMUBlock."))
         if self.step is None:
             raise FMUError(f"FMUBlock({self.path.name}): no communication step: pass step= (the FMU has no "
                            "DefaultExperiment stepSize)")
@@ -450,39 +449,20 @@ class FMUBlock:
         return self._unzipped
 
 
-class FMUSampledBlock(SampledBlock):
-    """The circuit component of an :class:`FMUBlock` (made by :meth:`FMUBlock.component`).
+class FMUInstance:
+    """A loaded FMU instance and typed access to its variables, shared by :class:`FMUSampledBlock`
+    (Co-Simulation) and :class:`hydronet.fmu.component.FMUComponent` (Model Exchange).
 
-    Attributes
-    ----------
-    block : FMUBlock
-        The FMU interface.
-    step : float
-        Communication step [s].
-    messages : collections.deque of str
-        The FMU's last log messages (warnings and errors).
+    The user sets ``block`` (an :class:`FMUBlock`: the parsed model description), ``messages``
+    (a deque), ``_fmi3`` and ``_fmu`` / ``_logger`` / ``_callbacks`` / ``_initialized`` (None / False).
     """
 
-    partial = True
+    block: FMUBlock
+    messages: "deque[str]"
+    _fmi3: bool
 
-    def __init__(self, block: FMUBlock) -> None:
-        super().__init__()
-        self.block = block
-        self.step = float(block.step)
-        self.order = block.order
-        self._warned_step = False
-        self.messages: deque[str] = deque(maxlen=20)
-        self._fmu: Any = None
-        self._initialized = False
-        self._callbacks: Any = None
-        self._logger: Any = None
-        self._fmi3 = block.fmi_version.startswith("3")
-        self._inputs = [(p.port, p.value_reference, p.type) for p in block.inputs]
-        self._outputs = [(p.port, p.value_reference, p.type) for p in block.outputs]
-
-    # -- helpers -------------------------------------------------------------------------------
     def _where(self) -> str:
-        return f"{self.path or type(self).__name__} ({self.block.path.name})"
+        return f"{getattr(self, 'path', None) or type(self).__name__} ({self.block.path.name})"
 
     def _fail(self, what: str, exc: BaseException, t: float | None = None) -> FMUError:
         at = f" at t = {t:.6g} s" if t is not None else ""
@@ -521,22 +501,19 @@ class FMUSampledBlock(SampledBlock):
             out.update(((typ, vr), float(val)) for vr, val in zip(vrs, getter(vrs)))
         return [out[(typ, vr)] for _, vr, typ in items]
 
-    # -- SampledBlock hooks ----------------------------------------------------------------------
-    def begin(self, t0: float) -> None:
-        """Load and instantiate the FMU, set the parameters, run its initialization at ``t0``."""
-        from fmpy.fmi2 import FMU2Slave
-        from fmpy.fmi3 import FMU3Slave
-        if self._fmu is not None:
-            self.end()
+    def _instantiate(self, interface: str, name: str) -> None:
+        """Load the binary and instantiate the FMU (``interface``: "CoSimulation" or "ModelExchange")."""
+        from fmpy.fmi2 import FMU2Model, FMU2Slave
+        from fmpy.fmi3 import FMU3Model, FMU3Slave
         md = self.block._md
-        ident = md.coSimulation.modelIdentifier
+        me = interface == "ModelExchange"
+        ident = (md.modelExchange if me else md.coSimulation).modelIdentifier
         unzipdir = str(self.block._unzip_directory())
-        name = self.path or ident
         self.messages.clear()
-        self._warned_step = False
         try:
             if self._fmi3:
-                self._fmu = FMU3Slave(guid=md.guid, unzipDirectory=unzipdir, modelIdentifier=ident, instanceName=name)
+                cls = FMU3Model if me else FMU3Slave
+                self._fmu = cls(guid=md.guid, unzipDirectory=unzipdir, modelIdentifier=ident, instanceName=name)
                 self._fmu.instantiate(logMessage=lambda env, status, cat, msg: self._log(status, cat, msg))
             else:
                 from fmpy import calloc, free
@@ -555,16 +532,80 @@ class FMUSampledBlock(SampledBlock):
                 except Exception:  # pragma: no cover - messages stay unformatted
                     pass
                 self._callbacks = cb
-                self._fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzipdir, modelIdentifier=ident, instanceName=name)
+                cls = FMU2Model if me else FMU2Slave
+                self._fmu = cls(guid=md.guid, unzipDirectory=unzipdir, modelIdentifier=ident, instanceName=name)
                 self._fmu.instantiate(callbacks=cb)
         except Exception as exc:
             self._fmu = None
             raise self._fail("loading and instantiating the FMU", exc) from None
+
+    def _set_start_values(self) -> None:
+        """The parameter overrides and start values of the block (before initialization)."""
+        values = {**self.block.overrides, **self.block.start}
+        if values:
+            vars_ = [self.block._vars[n] for n in values]
+            self._set([(v.name, int(v.valueReference), v.type) for v in vars_], list(values.values()))
+
+    def end(self) -> None:
+        """Terminate and free the FMU instance (safe to call twice and after a failure)."""
+        fmu, self._fmu = self._fmu, None
+        if fmu is None:
+            return
         try:
-            values = {**self.block.overrides, **self.block.start}
-            if values:
-                vars_ = [self.block._vars[n] for n in values]
-                self._set([(v.name, int(v.valueReference), v.type) for v in vars_], list(values.values()))
+            if self._initialized:
+                fmu.terminate()
+        except Exception:
+            pass  # an instance in the error state may refuse terminate; free it anyway
+        finally:
+            self._initialized = False
+            try:
+                fmu.freeInstance()
+            except Exception:
+                pass
+
+
+class FMUSampledBlock(SampledBlock, FMUInstance):
+    """The circuit component of an :class:`FMUBlock` (made by :meth:`FMUBlock.component`).
+
+    Attributes
+    ----------
+    block : FMUBlock
+        The FMU interface.
+    step : float
+        Communication step [s].
+    messages : collections.deque of str
+        The FMU's last log messages (warnings and errors).
+    """
+
+    partial = True
+
+    def __init__(self, block: FMUBlock) -> None:
+        super().__init__()
+        self.block = block
+        self.step = float(block.step)
+        self.order = block.order
+        self._warned_step = False
+        self.messages: deque[str] = deque(maxlen=20)
+        self._fmu: Any = None
+        self._initialized = False
+        self._callbacks: Any = None
+        self._logger: Any = None
+        self._fmi3 = block.fmi_version.startswith("3")
+        self._inputs = [(p.port, p.value_reference, p.type) for p in block.inputs]
+        self._outputs = [(p.port, p.value_reference, p.type) for p in block.outputs]
+
+    # -- SampledBlock hooks ----------------------------------------------------------------------
+    #: SampledBlock.end (a no-op) comes first in the method order: the FMU's terminate and free
+    end = FMUInstance.end
+
+    def begin(self, t0: float) -> None:
+        """Load and instantiate the FMU, set the parameters, run its initialization at ``t0``."""
+        if self._fmu is not None:
+            self.end()
+        self._warned_step = False
+        self._instantiate("CoSimulation", self.path or self.block._md.coSimulation.modelIdentifier)
+        try:
+            self._set_start_values()
             if self._fmi3:
                 self._fmu.enterInitializationMode(startTime=t0)
             else:
@@ -643,20 +684,3 @@ class FMUSampledBlock(SampledBlock):
 
     def _last_message(self) -> str:
         return f"; FMU says: {self.messages[-1]}" if self.messages else ""
-
-    def end(self) -> None:
-        """Terminate and free the FMU instance (safe to call twice and after a failure)."""
-        fmu, self._fmu = self._fmu, None
-        if fmu is None:
-            return
-        try:
-            if self._initialized:
-                fmu.terminate()
-        except Exception:
-            pass  # an instance in the error state may refuse terminate; free it anyway
-        finally:
-            self._initialized = False
-            try:
-                fmu.freeInstance()
-            except Exception:
-                pass

@@ -196,6 +196,10 @@ def _as_sx(system: System, attr: str) -> ca.Function:
 
 def _check_supported(system: System) -> None:
     """Refuse model features that a standalone C FMU cannot carry, naming the component."""
+    for path in getattr(system, "external", {}) or {}:
+        raise UnsupportedFeatureError(f"{path}: a Model Exchange FMU component (FMUComponent) cannot be exported; its "
+                                      "equations are the FMU's binary called through a CasADi callback. Export the "
+                                      "circuit without it, or use native hydronet components")
     for block in system.sampled_blocks:
         raise UnsupportedFeatureError(f"{block}: a co-simulated block (SampledBlock) cannot be exported; its outputs "
                                       "are computed outside the equations. Export the circuit without it, or "

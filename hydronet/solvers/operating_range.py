@@ -168,6 +168,14 @@ def batch_physical(system: System, x: np.ndarray, p: np.ndarray) -> np.ndarray:
     return ok
 
 
+def _gas_release_off(air: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """Per check: True where its fluid's ``air_release`` (parameter index ``air``, -1: none) is 0."""
+    off = np.zeros(air.shape, dtype=bool)
+    has = air >= 0
+    off[has] = np.asarray(p)[air[has]] == 0.0
+    return off
+
+
 def _has_floor(c: PressureCheck, p: np.ndarray) -> bool:
     """True where the check's fluid floors its pressure at ``p_vap`` (declared and gas release on)."""
     return c.i_pvap is not None and (c.i_air is None or float(p[c.i_air]) != 0.0)
@@ -219,7 +227,7 @@ def trajectory_violations(system: System, x: np.ndarray, p: np.ndarray) -> tuple
         found.append((hit[0], RangeViolation("nonfinite", path, _owner(system, path), float(x[hit]), float("nan"),
                                              hit[1])))
     cs, col, e0, kp, pv, air, nom = _state_check_arrays(system)
-    pv = np.where((air >= 0) & (p[np.maximum(air, 0)] == 0.0), -1, pv)   # gas release off: no floor
+    pv = np.where(_gas_release_off(air, p), -1, pv)   # gas release off: no floor
     vacuum = None
     if cs:
         with np.errstate(invalid="ignore", over="ignore"):
@@ -259,7 +267,7 @@ def trajectory_in_range(system: System, xs: np.ndarray, xn: np.ndarray, p: np.nd
     if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))):
         return False
     cs, col, e0, kp, pv, air, nom = _state_check_arrays(system)
-    pv = np.where((air >= 0) & (p[np.maximum(air, 0)] == 0.0), -1, pv)   # gas release off: no floor
+    pv = np.where(_gas_release_off(air, p), -1, pv)   # gas release off: no floor
     if not cs:
         return True
     has_e = e0 >= 0

@@ -96,9 +96,12 @@ class ScaledProblem:
         s = self.system
         self.xn = np.where(s.x_nominal > 0, s.x_nominal, 1.0)
         self.zn = np.where(s.z_nominal > 0, s.z_nominal, 1.0)
-        t = ca.SX.sym("t")
-        xs, zs = ca.SX.sym("xs", s.nx), ca.SX.sym("zs", s.nz)
-        p, u = ca.SX.sym("p", len(s.parameters)), ca.SX.sym("u", len(s.inputs))
+        # a System with Model Exchange FMUs (FMUComponent) calls CasADi callbacks: MX, not SX
+        self.external = bool(getattr(s, "external", None))
+        sym = ca.MX if self.external else ca.SX
+        t = sym.sym("t")
+        xs, zs = sym.sym("xs", s.nx), sym.sym("zs", s.nz)
+        p, u = sym.sym("p", len(s.parameters)), sym.sym("u", len(s.inputs))
         x, z = xs * ca.DM(self.xn), zs * ca.DM(self.zn)
         self.sym = (t, xs, zs, p, u)
         self.ode_s = s.f_ode(t, x, z, p, u) / ca.DM(self.xn)
@@ -147,11 +150,12 @@ class ScaledProblem:
         (ode, alg, out), extracted, values = ca.extract_parametric([self.ode_s, self.alg_s, self.out], p)
         w = ca.vertcat(p, *extracted)
         args, names = [t, xs, zs, w, u], ["t", "xs", "zs", "w", "u"]
+        exprs = _NoSymbolic(self.system) if self.external else (ode, alg, out)
         return Hoisted(pre=ca.Function("hoist_pre", [p], [ca.vertcat(p, *values)], ["p"], ["w"]),
                        ode=ca.Function("ode_h", args, [ode], names, ["xsdot"]),
                        alg=ca.Function("alg_h", args, [alg], names, ["res"]),
                        out=ca.Function("out_h", args, [out], names, ["y"]),
-                       sym=(t, xs, zs, w, u), exprs=(ode, alg, out))
+                       sym=(t, xs, zs, w, u), exprs=exprs)
 
     def explicit_hoisted(self) -> tuple[ca.Function, ca.Function]:
         """``rhs(t, xs, w, u)`` (tear variables eliminated by Newton) and its Jacobian in xs."""
@@ -159,6 +163,9 @@ class ScaledProblem:
 
     def _build_explicit_hoisted(self) -> tuple[ca.Function, ca.Function]:
         s, h = self.system, self.hoisted()
+        tears = self.fmu_tears()     # Model Exchange FMUs: evaluated first when nothing loops through them
+        if tears is not None:
+            return self._explicit_with_fmus(tears)
         if s.nz == 0:
             t, xs, _, w, u = h.sym
             ode = h.exprs[0]
@@ -171,12 +178,53 @@ class ScaledProblem:
         return (ca.Function("rhs", [t, xs, w, u], [rhs_e]),
                 ca.Function("jac_rhs", [t, xs, w, u], [ca.jacobian(rhs_e, xs)]))
 
+    def fmu_tears(self) -> ca.Function | None:
+        """``(t, xs, w, u) -> zs`` for a System with Model Exchange FMUs when nothing loops through
+        them: their unknowns (the last tear variables, see :mod:`hydronet.fmu.embed`) straight from
+        the FMUs, Newton only on the circuit's own tear variables. None otherwise (and without FMUs)."""
+        if not self.external:
+            return None
+        return self.system.cache.get("fmu_tears", self._build_fmu_tears)
+
+    def _build_fmu_tears(self) -> ca.Function | None:
+        from ..fmu.embed import explicit_unknowns
+        direct = explicit_unknowns(self.system)
+        if direct is None:
+            return None
+        s, h = self.system, self.hoisted()
+        nw = sum(len(c.hidden_inputs()) for c in s.external.values())
+        nz0, npar = s.nz - nw, len(s.parameters)
+        t, xs = ca.MX.sym("t"), ca.MX.sym("xs", s.nx)
+        w, u = ca.MX.sym("w", h.sym[3].numel()), ca.MX.sym("u", len(s.inputs))
+        # the hoisted parameter vector starts with p itself (see _build_hoisted)
+        ws = direct(t, xs * ca.DM(self.xn), w[:npar], u) / ca.DM(self.zn[nz0:])
+        if nz0:
+            z0 = ca.MX.sym("z0", nz0)
+            res = h.alg(t, xs, ca.vertcat(z0, ws), w, u)[:nz0]
+            g = ca.Function("g_circuit", [z0, ca.vertcat(t, xs, w, u)], [res])
+            rf = ca.rootfinder("loops_circuit", "newton", g, {"abstol": 1e-12, "max_iter": 50,
+                                                               "error_on_fail": False})
+            zs = ca.vertcat(rf(ca.DM(s.z_guess()[:nz0]) / ca.DM(self.zn[:nz0]), ca.vertcat(t, xs, w, u)), ws)
+        else:
+            zs = ws
+        return ca.Function("fmu_tears", [t, xs, w, u], [zs], ["t", "xs", "w", "u"], ["zs"])
+
+    def _explicit_with_fmus(self, tears: ca.Function) -> tuple[ca.Function, ca.Function]:
+        """``rhs`` and its Jacobian with the tear variables from :meth:`fmu_tears`."""
+        s, h = self.system, self.hoisted()
+        t, xs = ca.MX.sym("t"), ca.MX.sym("xs", s.nx)
+        w, u = ca.MX.sym("w", h.sym[3].numel()), ca.MX.sym("u", len(s.inputs))
+        rhs_e = h.ode(t, xs, tears(t, xs, w, u), w, u)
+        return (ca.Function("rhs", [t, xs, w, u], [rhs_e]),
+                ca.Function("jac_rhs", [t, xs, w, u], [ca.jacobian(rhs_e, xs)]))
+
     def tear_rootfinder_hoisted(self, abstol: float = 1e-12, max_iter: int = 50) -> ca.Function:
         """Newton ``(zs_guess, [t; xs; w; u]) -> zs`` on the hoisted loop residuals (a new object:
         callers cache it, per thread where it runs)."""
         h = self.hoisted()
         t, xs, zs, w, u = h.sym
-        g = ca.Function("g_h", [zs, ca.vertcat(t, xs, w, u)], [h.exprs[1]])
+        # through the function, not h.exprs: the same expression in SX, and available in MX
+        g = ca.Function("g_h", [zs, ca.vertcat(t, xs, w, u)], [h.alg(t, xs, zs, w, u)])
         return ca.rootfinder("loops_h", "newton", g, {"abstol": abstol, "max_iter": max_iter,
                                                        "error_on_fail": False})
 
@@ -192,6 +240,27 @@ class ScaledProblem:
         tt, xx, zz, pp, uu = self.sym
         g = ca.Function("g", [zz, ca.vertcat(tt, xx, pp, uu)], [self.alg_s])
         return ca.rootfinder("z0", "newton", g, {"abstol": 1e-12, "max_iter": 100, "error_on_fail": False})
+
+
+class _NoSymbolic:
+    """``Hoisted.exprs`` of a System with Model Exchange FMU components: refused on use.
+
+    Their DAE calls the FMU through CasADi callbacks, so it exists only as MX functions; code that
+    needs the SX expressions (the ``idas`` integrator's DAE) gets a clear error instead of a CasADi
+    type error. The hoisted functions (``Hoisted.ode`` / ``alg`` / ``out``) work as usual.
+    """
+
+    def __init__(self, system: System) -> None:
+        self.system = system
+
+    def _refuse(self, *_args) -> None:
+        from ..fmu.errors import UnsupportedFeatureError
+        raise UnsupportedFeatureError(
+            f"{self.system.name}: this solver needs the DAE as symbolic SX expressions, which a System with the "
+            f"Model Exchange FMU component(s) {', '.join(self.system.external)} does not have (the FMU is a CasADi "
+            "callback); use solver='cvodes' (default), 'bdf', 'radau' or 'lsoda'")
+
+    __iter__ = __getitem__ = __len__ = _refuse
 
 
 class Trajectory:
@@ -242,10 +311,16 @@ class Trajectory:
         s, n = self.prob.system, len(self.t)
         if s.nz == 0:
             return np.zeros((n, 0))
+        w, out = self.prob.hoisted().w(self.p), np.empty((n, s.nz))
+        direct = self.prob.fmu_tears()
+        if direct is not None:     # Model Exchange FMUs without a loop through them: no Newton on w
+            fc = FastCall(direct)
+            for k in range(n):
+                out[k] = fc(self.t[k], self.xs[k], w, self.u_rows[k])[0]
+            return out
         rf = s.cache.get("tear_rootfinder_hoisted", lambda: self.prob.tear_rootfinder_hoisted(max_iter=100),
                          per_thread=True)
         fc = FastCall(rf)
-        w, out = self.prob.hoisted().w(self.p), np.empty((n, s.nz))
         z = self.zs_guess
         for k in range(n):
             z = fc(z, np.concatenate([[self.t[k]], self.xs[k], w, self.u_rows[k]]))[0]
