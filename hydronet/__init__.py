@@ -13,6 +13,7 @@ from .core import (Component, Eq, Flange, HydraulicPort, Parameter, RealInput, R
 from .result import Result
 from .solvers import Event, OperatingPoint, simulate, steady_state
 from .system import System
+from . import estimation
 
 __all__ = ["Circuit", "Component", "Eq", "Flange", "RotationalFlange", "HydraulicPort", "Parameter", "RealInput", "RealOutput",
            "Require", "Variable", "der", "time", "compile", "System", "simulate", "simulate_many", "Ensemble", "steady_state", "Result", "Event", "OperatingPoint", "components", "circuits", "errors"]

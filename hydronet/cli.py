@@ -232,7 +232,7 @@ def error_line(exc: BaseException) -> str:
 
 def _load_extensions() -> None:
     import importlib
-    for mod in ("hydronet.analysis.cli", "hydronet.fmu.cli"):
+    for mod in ("hydronet.analysis.cli", "hydronet.fmu.cli", "hydronet.estimation.cli"):
         try:
             importlib.import_module(mod)
         except ModuleNotFoundError as exc:
