@@ -13,7 +13,7 @@ __all__ = ["FlangeTwoPort", "HydraulicTwoPort", "Fluid", "LaminarResistance", "O
 from .accumulators import Accumulator
 from .actuators import Clutch
 from .edges import CircularEdge, RectangularEdge, TriangularEdge
-from .lines import Inductance
+from .lines import Inductance, Line
 from .mechanics_extra import EndStop, ForceSensor, PositionSensor, VelocitySensor
 from .pumps import FixedDisplacementPump, VariableDisplacementVanePump
 from .resistances import AnnularGap, Leakage, Throttle, VariableOrifice
@@ -21,7 +21,7 @@ from .sensors import FlowSensor, PressureSensor
 from .valves import CheckValve, PressureControlValve, ReliefValve, SpoolBody, SpoolValve3Way
 from .volumes import PistonVolume
 
-__all__ += ["Accumulator"]
+__all__ += ["Accumulator", "Line"]
 __all__ += ["Clutch", "CircularEdge", "RectangularEdge", "TriangularEdge", "Inductance", "EndStop", "ForceSensor",
             "PositionSensor", "VelocitySensor", "FixedDisplacementPump", "VariableDisplacementVanePump",
             "AnnularGap", "Leakage", "Throttle", "VariableOrifice", "FlowSensor", "PressureSensor", "CheckValve",
