@@ -121,6 +121,12 @@ class AffineModel:
         """``(x, p) -> h`` the outputs."""
         return self._function("h", lambda: self._iv.function("h", [self._h], ["h"]))
 
+    @property
+    def expressions(self) -> tuple[ca.SX, ca.SX, ca.SX]:
+        """``(f, g, h)`` as expressions of the symbols ``(x, z, p)`` of :attr:`implicit` (control
+        blocks substitute their own symbols into them; the Functions above wrap the same)."""
+        return self._f, self._g, self._h
+
     def output_index(self, output: int | str) -> int:
         """Index of an output given by position or path."""
         if isinstance(output, str):

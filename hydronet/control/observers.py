@@ -1,0 +1,314 @@
+"""State observers for input-affine models as blocks (thesis chapters 7-8, thesis-models.md
+section 8): the states a linearizing law needs but that are not measured are estimated from one
+measured output ``y = h(x)`` and the plant input ``u``,
+
+    x_hat' = f(x_hat) + g(x_hat) u + l(x_hat, u) (y - h(x_hat)),
+
+with three choices of the gain ``l``:
+
+* :class:`HighGainObserver` [R] (Gauthier/Hammouri/Othman): ``l = Q(x_hat)^-1 diag(chi, chi^2, ..,
+  chi^n) k``, ``Q = d/dx (h, L_f h, .., L_f^{n-1} h)`` the observability map of the drift. In the
+  coordinates ``xi = (h, L_f h, ..)`` the error obeys the Brunovsky chain ``xi_i' = xi_{i+1}`` with the
+  output injection ``chi^i k_i``; the last row's nonlinearity ``L_f^n h`` is dominated by the high
+  gain, so the error poles tend to ``chi`` times the roots of ``s^n + k_1 s^{n-1} + .. + k_n`` (exactly
+  those roots of the *Brunovsky part*; for a linear plant the error matrix is
+  ``Q A Q^-1 - diag(chi^i) k e_1^T``).
+* :class:`ExtendedLuenberger` [R]: frozen-time pole placement on the linearization at the estimate,
+  ``A = d(f + g u)/dx``, ``C = dh/dx`` at ``(x_hat, u)``: Ackermann's formula
+  ``l = p(A) O^-1 e_n``, ``O = [C; CA; ..; CA^{n-1}]``. For a linear plant the error poles are exactly
+  the roots of ``p``.
+* :class:`TrackingObserver` [R] (time-varying pole placement along the trajectory, Zeitz/Birk):
+  the LTV Ackermann formula ``l = sum_{i=0}^{n} p_i M^i v``, ``Q v = e_n``, where
+  ``Q = d/dx (h, L_F h, .., L_F^{n-1} h)`` (``F = f + g u``, the input held) and
+  ``M v = A v - (dv/dx) F``, which makes the error dynamics linearized along the estimate's
+  trajectory equivalent (Lyapunov transformation) to a constant system with characteristic
+  polynomial ``p``. Any measured variable for which ``Q`` is regular along the trajectory (the
+  observability condition) may be used. The input's rate ``u'`` is neglected in ``d/dt``.
+
+All three are SISO in the measurement (one output), any number of inputs. For a linear plant the
+last two coincide with the Luenberger observer.
+
+Known limitation (measured, tests/test_control_observers.py): the tracking observer's design
+neglects ``u'``. Open loop (a smooth input) it keeps the designed rate along the moving
+trajectory, better than the frozen-time design; inside a fast linearizing loop, where ``u`` reacts
+to the estimate itself, the neglected term can destabilize the start from a large error (the
+flow-driven cylinder measured by its pressure, 5 % position error, law poles -50..-70 1/s:
+diverges, while ``ExtendedLuenberger`` converges). High-gain observers peak: from a wrong start the
+estimate overshoots before it converges, and a law acting on it passes the peak to the plant.
+
+Ports (every observer)
+----------------------
+y : RealInput
+    The measurement (``model.outputs[0]``; ``closed_loop`` taps that plant variable).
+u (``u_<j>``) : RealInput
+    The plant input(s) ``model.inputs``.
+x_hat_<state> : RealOutput
+    The estimate of each model state (``x_hat_`` + the state path with ``.`` made ``_``).
+"""
+from __future__ import annotations
+
+from typing import Any, Sequence
+
+import casadi as ca
+import numpy as np
+
+from ..core import Eq, Parameter, RealInput, RealOutput, Variable, der
+from ..errors import ModelError, ParameterError
+from .blocks import ModelBlock, mangle
+from .design import gains_from_poles, substitute
+
+__all__ = ["HighGainObserver", "ExtendedLuenberger", "TrackingObserver", "ObserverBlock"]
+
+
+def _suffix(j: int, n: int) -> str:
+    return "" if n == 1 else f"_{j}"
+
+
+class ObserverBlock(ModelBlock):
+    """Shared machinery of the observers (see the module docstring).
+
+    Parameters
+    ----------
+    model : AffineModel
+        One output (the measurement); its states are estimated.
+    x0 : sequence of float, optional
+        Start of the estimate (default ``model.x0``); also ``start={"observer.xh_<state>": ..}``.
+    at : optional
+        Point where observability is checked (``AffineModel.point``; default the start point): the
+        observability map ``d/dx (h, L_f h, .., L_f^{n-1} h)`` must be regular there.
+    """
+
+    partial = True
+
+    def _setup(self, model: Any, coeffs: np.ndarray, x0: Sequence[float] | None, what: str, at: Any = None) -> None:
+        from .affine import AffineModel
+        if not isinstance(model, AffineModel):
+            raise ModelError(f"{what}: the first argument must be an AffineModel (hydronet.control.affine(...)), "
+                             f"got {type(model).__name__}")
+        if model.ny != 1:
+            raise ModelError(f"{what}: one measured output is supported, the model has {model.ny} "
+                             f"({model.outputs}); build the observer's model with the measured variable only")
+        n = model.nx
+        x_start = np.asarray(model.x0 if x0 is None else x0, dtype=float).ravel()
+        if x_start.size != n or not np.all(np.isfinite(x_start)):
+            raise ParameterError(f"{what}: x0 needs {n} finite values ({', '.join(model.states)}), got {x_start}")
+        self.measured = list(model.outputs)
+        self._begin_declarations()
+        self._declare_model(model)
+        self._xh = [self._declare("xh_" + mangle(s), Variable(float(x_start[k]), nominal=float(
+            model.x_nominal[k]) if model.x_nominal[k] > 0 else 1.0, description=f"estimate of {s}"))
+            for k, s in enumerate(model.states)]
+        self._out = {s: self._declare("x_hat_" + mangle(s), RealOutput(f"estimate of {s}")) for s in model.states}
+        self._y = self._declare("y", RealInput(f"measurement of {model.outputs[0]}"))
+        self._u = [self._declare("u" + _suffix(j, model.nu), RealInput(f"plant input {model.inputs[j]}"))
+                   for j in range(model.nu)]
+        self._c = [self._declare(f"c_{j}", Parameter(float(coeffs[j]), f"1/s^{n - j}", description=
+                                 f"coefficient of s^{j} of the observer's characteristic polynomial"))
+                   for j in range(n)]
+        self._check_observable(what, at)
+
+    def _check_observable(self, what: str, at: Any) -> None:
+        m = self.model
+        n = m.nx
+        iv = m.implicit
+        rows = ca.vertcat(*[iv.jacobian(m.lie_expr(k, 0)) for k in range(n)])
+        fun = iv.function("obsv", [rows])
+        x, p = m.point(at)
+        Q = np.asarray(fun(x, p), dtype=float).reshape(n, n)
+        sv = np.linalg.svd(Q / np.maximum(np.abs(Q).max(axis=1, keepdims=True), 1e-300), compute_uv=False)
+        if sv[-1] <= 1e-10 * sv[0]:
+            raise ModelError(f"{what}: the states {m.states} are not observable from {m.outputs[0]} at "
+                             f"{'the start point' if at is None else 'the point at='} (the observability map "
+                             f"d/dx (h, L_f h, ..) is singular there); measure another variable, observe a "
+                             f"smaller model, or check at another point (at=)")
+
+    # -- ports by meaning ----------------------------------------------------------------------
+    def estimate_port(self, state: str):
+        """The RealOutput with the estimate of model state ``state``."""
+        if state not in self._out:
+            from ..errors import UnknownPathError
+            from ..util import suggest
+            raise UnknownPathError(f"{type(self).__name__}: '{state}' is not an estimated state"
+                                   f"{suggest(state, list(self._out))}")
+        return self.port(self._out[state])
+
+    def measurement_port(self, k: int = 0):
+        """The RealInput of measurement ``k`` (only 0)."""
+        if k != 0:
+            raise IndexError(f"{type(self).__name__}: one measurement only")
+        return self.port(self._y)
+
+    def input_port(self, j: int = 0):
+        """The RealInput of plant input ``j``."""
+        return self.port(self._u[j])
+
+    # -- the gain ----------------------------------------------------------------------------
+    def _char_coeffs(self) -> list[ca.SX]:
+        return [self.sym(n) for n in self._c]
+
+    def _gain(self, F: ca.SX, u: ca.SX) -> ca.SX:
+        """The gain ``l`` (n x 1) in the model's symbols ``(x, z, p)`` and ``u`` (see subclasses)."""
+        raise NotImplementedError
+
+    def equations(self) -> list[Eq]:
+        m = self.model
+        f, g, h = m.expressions
+        u_sym = ca.SX.sym("u_obs", m.nu)
+        F = f + ca.mtimes(g, u_sym)
+        l = self._gain(F, u_sym)
+        xh = self.syms(self._xh)
+        u = self.sigs(self._u)
+        (F_b, l_b, h_b), loops = self._model_exprs([F, l, h[0]], xh)
+        F_b, l_b, h_b = substitute([F_b, l_b, h_b], [u_sym], [u])
+        rhs = F_b + l_b * (self.sig(self._y) - h_b)
+        eqs = [Eq(der(xh[k]), rhs[k]) for k in range(m.nx)]
+        eqs += [Eq(res, 0) for res in loops]
+        eqs += [Eq(self.sig(self._out[s]), xh[k]) for k, s in enumerate(m.states)]
+        return eqs
+
+
+def _observability(model: Any, field: ca.SX, n: int) -> ca.SX:
+    """``d/dx (h, L_F h, .., L_F^{n-1} h)`` (n x n) for the vector field ``field`` (in ``(x, z, p)``)."""
+    iv = model.implicit
+    phi = model.expressions[2][0]
+    rows = []
+    for _ in range(n):
+        grad = iv.jacobian(phi)
+        rows.append(grad)
+        phi = ca.mtimes(grad, field)
+    return ca.vertcat(*rows)
+
+
+class HighGainObserver(ObserverBlock):
+    """High-gain observer on the Brunovsky part (module docstring).
+
+    Parameters
+    ----------
+    model : AffineModel
+        One output.
+    chi : float
+        High-gain factor [1/s] (> 0; a tunable parameter ``chi``): the error poles tend to
+        ``chi * poles`` as ``chi`` grows.
+    poles : sequence of complex, optional
+        Base poles of ``s^n + k_1 s^{n-1} + .. + k_n`` (n = model states), default all ``-1``.
+    x0 : optional
+        Start of the estimate (default ``model.x0``).
+    at : optional
+        Point of the observability check (default the model's start point).
+
+    Notes
+    -----
+    The injection is ``Q(x_hat)^-1 (chi k_1, chi^2 k_2, .., chi^n k_n)`` with the observability map of
+    the drift ``f`` only (the input is assumed not to affect observability: uniform observability).
+    """
+
+    def __init__(self, model: Any, *, chi: float, poles: Sequence[complex] | None = None,
+                 x0: Sequence[float] | None = None, at: Any = None, **kwargs: Any) -> None:
+        n = model.nx
+        base = [-1.0] * n if poles is None else list(poles)
+        if len(base) != n:
+            raise ParameterError(f"HighGainObserver: {n} base poles are needed (one per state), got {len(base)}")
+        coeffs = gains_from_poles(base, "HighGainObserver poles")
+        if not (np.isfinite(chi) and chi > 0):
+            raise ParameterError(f"HighGainObserver: chi must be a finite number > 0 [1/s], got {chi!r}")
+        self._setup(model, coeffs, x0, "HighGainObserver", at)
+        self._declare("chi", Parameter(float(chi), "1/s", positive=True, description="high-gain factor"))
+        super().__init__(**kwargs)
+
+    def _gain(self, F: ca.SX, u: ca.SX) -> ca.SX:
+        m = self.model
+        n = m.nx
+        Q = _observability(m, m.expressions[0], n)
+        c = self._char_coeffs()              # c_j: coefficient of s^j; k_i = c_{n-i}
+        chi = self.sym("chi")
+        inj = ca.vertcat(*[chi ** i * c[n - i] for i in range(1, n + 1)])
+        return ca.solve(Q, inj) if n > 1 else inj / Q
+
+
+class ExtendedLuenberger(ObserverBlock):
+    """Extended Luenberger observer: frozen-time Ackermann on the linearization at the estimate
+    (module docstring).
+
+    Parameters
+    ----------
+    model : AffineModel
+        One output.
+    poles : sequence of complex
+        The ``n`` error poles [1/s] (conjugate pairs, left half plane); the coefficients of their
+        polynomial are tunable parameters ``c_0 .. c_{n-1}``.
+    x0 : optional
+        Start of the estimate.
+    at : optional
+        Point of the observability check (default the model's start point).
+    """
+
+    def __init__(self, model: Any, *, poles: Sequence[complex], x0: Sequence[float] | None = None,
+                 at: Any = None, **kwargs: Any) -> None:
+        if len(list(poles)) != model.nx:
+            raise ParameterError(f"ExtendedLuenberger: {model.nx} poles are needed (one per state), got "
+                                 f"{len(list(poles))}")
+        self._setup(model, gains_from_poles(poles, "ExtendedLuenberger poles"), x0, "ExtendedLuenberger", at)
+        super().__init__(**kwargs)
+
+    def _gain(self, F: ca.SX, u: ca.SX) -> ca.SX:
+        m = self.model
+        n = m.nx
+        iv = m.implicit
+        A = iv.jacobian(F)
+        C = iv.jacobian(m.expressions[2][0])
+        rows, r = [], C
+        for _ in range(n):
+            rows.append(r)
+            r = ca.mtimes(r, A)
+        O = ca.vertcat(*rows)
+        c = self._char_coeffs()
+        pA = ca.SX.eye(n) * c[0]
+        power = ca.SX.eye(n)
+        for j in range(1, n + 1):
+            power = ca.mtimes(power, A)
+            pA = pA + power * (c[j] if j < n else 1.0)
+        e_n = ca.DM.zeros(n, 1)
+        e_n[n - 1] = 1.0
+        v = ca.solve(O, e_n) if n > 1 else e_n / O
+        return ca.mtimes(pA, v)
+
+
+class TrackingObserver(ObserverBlock):
+    """Observer with time-varying pole placement along the trajectory (module docstring).
+
+    Parameters
+    ----------
+    model : AffineModel
+        One output: any measured variable that meets the observability condition.
+    poles : sequence of complex
+        The ``n`` poles of the error dynamics linearized along the trajectory [1/s].
+    x0 : optional
+        Start of the estimate.
+    at : optional
+        Point of the observability check (default the model's start point).
+    """
+
+    def __init__(self, model: Any, *, poles: Sequence[complex], x0: Sequence[float] | None = None,
+                 at: Any = None, **kwargs: Any) -> None:
+        if len(list(poles)) != model.nx:
+            raise ParameterError(f"TrackingObserver: {model.nx} poles are needed (one per state), got "
+                                 f"{len(list(poles))}")
+        self._setup(model, gains_from_poles(poles, "TrackingObserver poles"), x0, "TrackingObserver", at)
+        super().__init__(**kwargs)
+
+    def _gain(self, F: ca.SX, u: ca.SX) -> ca.SX:
+        m = self.model
+        n = m.nx
+        iv = m.implicit
+        Q = _observability(m, F, n)
+        e_n = ca.DM.zeros(n, 1)
+        e_n[n - 1] = 1.0
+        v = ca.solve(Q, e_n) if n > 1 else e_n / Q
+        A = iv.jacobian(F)
+        c = self._char_coeffs() + [1.0]
+        total = c[0] * v
+        w = v
+        for j in range(1, n + 1):
+            w = ca.mtimes(A, w) - ca.mtimes(iv.jacobian(w), F)     # M w = A w - dw/dt along F
+            total = total + c[j] * w
+        return total
