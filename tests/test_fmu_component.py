@@ -19,11 +19,12 @@ import hydronet as hn  # noqa: E402
 from hydronet.components import (Add, Constant, ControlledFlowSource, Force, Gain, Mass, Orifice,  # noqa: E402
                                  PressureSensor, Sine, Tank, Volume)
 from hydronet.components.mechanics_extra import EndStop  # noqa: E402
-from hydronet.errors import ModelError, ParameterError  # noqa: E402
+from hydronet.errors import HydronetWarning, ModelError, ParameterError  # noqa: E402
 from hydronet.fmu import UnsupportedFeatureError, VariableNameError, export  # noqa: E402
 from hydronet.fmu import FMUComponent  # noqa: E402
 
 RTOL, ATOL, T_END = 1e-8, 1e-10, 0.1
+X_MAX, EPS_STOP, T_STOP = 1e-3, 1e-6, 0.02     # EndStop defaults; two contacts in T_STOP
 V, A, P_TANK = 1e-5, 3e-6, 1e5
 
 
@@ -50,8 +51,11 @@ def fmus(tmp_path_factory):
         out[version] = export(system, folder / f"vo_me{version[0]}.fmu", fmi_version=version,
                               kinds=["ModelExchange"])
     out["cs"] = co_simulation_only(out["2.0"], folder / "vo_cs.fmu")
-    out["stop"] = export(hn.compile(end_stop_circuit(hn.Circuit("stop_plant"))[0]), folder / "stop.fmu",
-                         fmi_version="2.0", kinds=["ModelExchange"])
+    stop = hn.compile(end_stop_circuit(hn.Circuit("stop_plant"))[0])
+    for version in ("2.0", "3.0"):
+        out[f"stop{version[0]}"] = export(stop, folder / f"stop{version[0]}.fmu", fmi_version=version,
+                                          kinds=["ModelExchange"])
+    out["stop"] = out["stop2"]
     return out
 
 
@@ -182,26 +186,172 @@ def test_unconnected_input_is_an_input_of_the_circuit(fmus):
     assert np.max(np.abs(res["plant.vol_port_p"] - ref["vol.port.p"])) < 1e-6 * np.max(ref["vol.port.p"])
 
 
-def test_event_indicators_refused_or_ignored(fmus):
-    """An FMU with event indicators is refused unless told to ignore them; hydronet's end stop is
-    continuous across its indicators, so ignored it equals the native circuit (the mass reaches the
-    stop: the contact force is active)."""
-    with pytest.raises(UnsupportedFeatureError, match="4 event indicator.*event_indicators='ignore'"):
-        FMUComponent(fmus["stop"])
+@pytest.fixture(scope="module")
+def native_stop():
+    """The native end-stop circuit under 50 N, with the solver's own events where the mass reaches
+    the stop (``s = x_max``) and where its contact law starts (``s = x_max + eps_stop``, the edge of
+    the smoothing kernel)."""
     native, f = end_stop_circuit(hn.Circuit("native_stop"))
     k = native.add("k", Constant(k=50.0))
     native.connect(k.y, f.u)
-    rn = hn.simulate(hn.compile(native), 0.1, rtol=RTOL, atol=ATOL)
+    events = [hn.Event("m.a.s", X_MAX, direction=1), hn.Event("m.a.s", X_MAX + EPS_STOP, direction=1)]
+    return hn.simulate(hn.compile(native), T_STOP, rtol=RTOL, atol=ATOL, solver="radau", events=events)
+
+
+def stop_host(path, **kwargs):
     host = hn.Circuit("host_stop")
     k = host.add("k", Constant(k=50.0))
-    comp = host.add("fmu", FMUComponent(fmus["stop"], event_indicators="ignore"))
+    comp = host.add("fmu", FMUComponent(path, **kwargs))
     host.connect(k.y, comp.force_u)
-    system = hn.compile(host)
+    return hn.compile(host), comp
+
+
+def crossings(res, prefix):
+    return np.array(sorted(t for name, t in res.events if name.startswith(prefix)))
+
+
+@pytest.mark.parametrize("version, solver", [("2.0", "bdf"), ("3.0", "lsoda"), ("2.0", "radau")])
+def test_state_events_handled_equal_native(fmus, native_stop, version, solver):
+    """The end stop's FMU with its 4 event indicators handled: the solver stops at every crossing,
+    the FMU goes through event mode, the run restarts; positions and velocities equal the native
+    circuit's to solver tolerance, and the crossings are where the native solver finds the contact
+    (s = x_max + eps_stop, rising), with the mass reaching the stop (s = x_max) between the two
+    crossings that bracket the smoothing kernel."""
+    system, comp = stop_host(fmus[f"stop{version[0]}"])
+    assert comp.handles_events and comp.n_indicators == 4
     assert sorted(system.states) == ["fmu.x_m_a_s", "fmu.x_m_v"]
-    rf = hn.simulate(system, 0.1, rtol=RTOL, atol=ATOL)
-    assert rn.final("m.a.s") > 1e-3 and np.max(np.abs(rn["stop.flange.f"])) > 10.0     # in contact
-    assert np.max(np.abs(rf["fmu.m_a_s"] - rn["m.a.s"])) < 1e-6 * np.max(np.abs(rn["m.a.s"]))
-    assert np.max(np.abs(rf["fmu.m_v"] - rn["m.v"])) < 1e-6 * np.max(np.abs(rn["m.v"]))
+    reach = hn.Event("fmu.m_a_s", X_MAX, direction=1)      # a user event beside the FMU's own
+    rf = hn.simulate(system, T_STOP, rtol=RTOL, atol=ATOL, solver=solver, events=[reach])
+    rn = native_stop
+    assert rn.final("m.a.s") > 0.9 * X_MAX and np.max(np.abs(rn["m.v"])) > 0.2       # hits and bounces
+    assert np.max(np.abs(rf["fmu.m_a_s"] - rn["m.a.s"])) < 1e-5 * X_MAX
+    assert np.max(np.abs(rf["fmu.m_v"] - rn["m.v"])) < 2e-5 * np.max(np.abs(rn["m.v"]))
+    t_fmu = crossings(rf, "fmu.event_indicator[")
+    assert len(t_fmu) >= 4 and comp._runtime.n_events == len(t_fmu)       # one event mode per crossing
+    t_reach = [t for name, t in rn.events if name == "m.a.s"]
+    # the two native events share the path: told apart by the position there
+    t_at = sorted(t for t in t_reach if abs(np.interp(t, rn.t, rn["m.a.s"]) - X_MAX) < 0.5 * EPS_STOP)
+    t_contact = sorted(set(t_reach) - set(t_at))
+    assert len(t_contact) >= 2
+    for tc in t_contact:                 # each contact of the native run is an FMU event
+        assert np.min(np.abs(t_fmu - tc)) < 1e-8
+    for ta in t_at:                      # the stop is reached inside a bracket of FMU events
+        assert np.any(t_fmu < ta) and np.min(t_fmu[t_fmu > ta] - ta) < 1e-5
+    t_user = [t for name, t in rf.events if name == "fmu.m_a_s"]
+    assert len(t_user) == len(t_at) and np.max(np.abs(np.array(t_user) - t_at)) < 1e-8
+    # the closed form of the free flight before the first contact: s = F/(2 m) t^2
+    t0 = t_at[0]
+    assert abs(t0 - np.sqrt(2 * X_MAX / 50.0)) < 1e-8
+
+
+def test_state_events_across_segments(fmus):
+    """A force step from +50 N to -30 N at 8 ms (a breakpoint: the run is integrated in two
+    segments) throws the mass from the upper stop onto the lower one: the handled FMU equals the
+    native circuit across the segment boundary and through both stops' events."""
+    from hydronet.components.signals import Step
+
+    def drive(c, port):
+        st = c.add("st", Step(offset=50.0, height=-80.0, t0=0.008))
+        c.connect(st.y, port)
+    native, f = end_stop_circuit(hn.Circuit("native_step"))
+    drive(native, f.u)
+    rn = hn.simulate(hn.compile(native), T_STOP, rtol=RTOL, atol=ATOL, solver="radau")
+    host = hn.Circuit("host_step")
+    comp = host.add("fmu", FMUComponent(fmus["stop"]))
+    drive(host, comp.force_u)
+    rf = hn.simulate(hn.compile(host), T_STOP, rtol=RTOL, atol=ATOL, solver="radau")
+    assert rf.stats["segments"] == 2 and len(crossings(rf, "fmu.event_indicator[")) >= 4
+    assert rn["m.a.s"].max() > X_MAX and rn["m.a.s"].min() < -X_MAX      # hits the upper, then the lower stop
+    hit = {name for name, _ in rf.events}
+    assert len(hit) == 4                 # all four indicators (both edges of both stops) crossed
+    assert np.max(np.abs(rf["fmu.m_a_s"] - rn["m.a.s"])) < 1e-5 * X_MAX
+    assert np.max(np.abs(rf["fmu.m_v"] - rn["m.v"])) < 2e-5 * np.max(np.abs(rn["m.v"]))
+
+
+def test_event_solvers_and_policies(fmus, native_stop):
+    """cvodes (no zero-crossing location) refuses the handled FMU naming the component and the
+    solvers that work; ``event_indicators="ignore"`` is the explicit opt-out (right here: the end
+    stop is continuous across its indicators) and keeps cvodes; ``"refuse"`` refuses at once."""
+    system, _ = stop_host(fmus["stop"])
+    with pytest.raises(UnsupportedFeatureError, match="'cvodes'.*fmu \\(4 event indicator.*'bdf' / 'radau' / 'lsoda'"
+                                                      ".*event_indicators='ignore'"):
+        hn.simulate(system, T_STOP)
+    with pytest.raises(UnsupportedFeatureError, match="4 event indicator.*event_indicators='refuse'"):
+        FMUComponent(fmus["stop"], event_indicators="refuse")
+    system, comp = stop_host(fmus["stop"], event_indicators="ignore")
+    assert not comp.handles_events
+    rf = hn.simulate(system, T_STOP, rtol=RTOL, atol=ATOL)
+    rn = native_stop
+    assert rf.events == [] and np.max(np.abs(rn["stop.flange.f"])) > 10.0          # in contact
+    assert np.max(np.abs(rf["fmu.m_a_s"] - rn["m.a.s"])) < 1e-5 * X_MAX
+    assert np.max(np.abs(rf["fmu.m_v"] - rn["m.v"])) < 2e-5 * np.max(np.abs(rn["m.v"]))
+
+
+@pytest.fixture(scope="module")
+def bouncing(tmp_path_factory):
+    from fmu_me_bouncing import build_bouncing_ball
+    return build_bouncing_ball(tmp_path_factory.mktemp("bouncing"))
+
+
+@pytest.mark.parametrize("solver", ["radau", "bdf"])
+def test_state_event_reinitializes_a_state(bouncing, solver):
+    """A hand-written FMI 2 ME bouncing ball (h0 = 1 m, g = 9.81 m/s2, e = 0.7): at each impact the
+    FMU reverses and damps the velocity (valuesOfContinuousStatesChanged) and the circuit's states
+    take the new values. Impacts at the closed-form times t_n = t1 (1 + 2e + ... + 2e^(n-1)),
+    t1 = sqrt(2 h0/g); between them h = v_n (t - t_n) - g/2 (t - t_n)^2 with v_n = e^n g t1."""
+    g, e = 9.81, 0.7
+    c = hn.Circuit("ball")
+    ball = c.add("ball", FMUComponent(bouncing))
+    c.add("spare", Constant(k=0.0))      # a System needs a parameter (see the input test above)
+    system = hn.compile(c)
+    assert ball.n_indicators == 1 and not ball._runtime.completed_not_needed
+    res = hn.simulate(system, 1.6, rtol=RTOL, atol=ATOL, solver=solver)
+    t1 = np.sqrt(2.0 / g)
+    impacts = [t1, t1 * (1 + 2 * e), t1 * (1 + 2 * e + 2 * e ** 2)]
+    found = crossings(res, "ball.event_indicator[0]")
+    # each impact: h crosses 0 falling (the reset), then from h = 0 rising (no reset)
+    clusters = [found[0]] + [t for a, t in zip(found[:-1], found[1:]) if t - a > 1e-3]
+    tol = 1e-12 if solver == "radau" else 1e-7              # radau is exact on this quadratic flight
+    assert len(clusters) == 3 and np.max(np.abs(np.array(clusters) - impacts)) < tol
+    bounds = [0.0] + impacts + [np.inf]
+    h_ref, v_ref = np.empty_like(res.t), np.empty_like(res.t)
+    for n in range(4):
+        on = (res.t >= bounds[n]) & (res.t < bounds[n + 1])
+        v0, h0 = (0.0, 1.0) if n == 0 else (e ** n * g * t1, 0.0)
+        dt = res.t[on] - bounds[n]
+        h_ref[on], v_ref[on] = h0 + v0 * dt - 0.5 * g * dt ** 2, v0 - g * dt
+    assert np.max(np.abs(res["ball.h"] - h_ref)) < 1e3 * tol + 1e-9
+    assert np.max(np.abs(res["ball.x_v"] - v_ref)) < 1e3 * tol + 1e-8
+    assert res["ball.h"].min() > -1e-9          # never below the floor
+    # the FMU's discrete output (impacts so far) as recorded at each time, not its final value
+    assert np.array_equal(res["ball.n"], np.searchsorted(impacts, res.t, side="right").astype(float))
+
+
+def test_time_event_and_terminate_request(bouncing):
+    """The same FMU with a velocity kick dv = 2 m/s at t_kick = 0.3 s (a time event the FMU
+    announces with nextEventTime) and a stop request from t_stop = 1.2 s on (completedIntegratorStep
+    returns terminateSimulation): the kick is applied exactly at t_kick, the flight after it and the
+    first impact follow the closed form, and the run ends at the first accepted step past t_stop
+    with the values up to there and a warning."""
+    g, t_k, dv, t_stop = 9.81, 0.3, 2.0, 1.2
+    c = hn.Circuit("kicked")
+    c.add("ball", FMUComponent(bouncing, parameters={"t_kick": t_k, "dv": dv, "t_stop": t_stop}))
+    c.add("spare", Constant(k=0.0))
+    with pytest.warns(HydronetWarning, match="ball asked to terminate"):
+        res = hn.simulate(hn.compile(c), 1.6, rtol=RTOL, atol=ATOL, solver="radau")
+    assert ("ball.time_event", t_k) in res.events
+    h_k, v_k = 1.0 - 0.5 * g * t_k ** 2, -g * t_k + dv           # just after the kick
+    t_hit = t_k + (v_k + np.sqrt(v_k ** 2 + 2 * g * h_k)) / g     # h_k + v_k s - g/2 s^2 = 0
+    found = crossings(res, "ball.event_indicator[0]")
+    assert abs(found[0] - t_hit) < 1e-10
+    before, after = res.t < t_k, (res.t >= t_k) & (res.t < t_hit)
+    assert np.max(np.abs(res["ball.h"][before] - (1.0 - 0.5 * g * res.t[before] ** 2))) < 1e-9
+    dt = res.t[after] - t_k
+    assert np.max(np.abs(res["ball.h"][after] - (h_k + v_k * dt - 0.5 * g * dt ** 2))) < 1e-9
+    assert np.max(np.abs(res["ball.v"][after] - (v_k - g * dt))) < 1e-8
+    t_end = [t for name, t in res.events if name == "ball.terminate"]
+    assert len(t_end) == 1 and t_stop <= t_end[0] < 1.6
+    assert res.t[-1] <= t_end[0] and t_end[0] - res.t[-1] < 1.6 / 500 + 1e-12    # the rows up to there
 
 
 def test_parameters_and_start_values(fmus):
@@ -280,7 +430,7 @@ def test_unknown_names_are_refused(fmus):
     with pytest.raises(ParameterError, match="must be finite"):
         FMUComponent(fmus["2.0"], parameters={"ori.A": float("nan")})
     with pytest.raises(ParameterError, match="event_indicators"):
-        FMUComponent(fmus["2.0"], event_indicators="handle")
+        FMUComponent(fmus["2.0"], event_indicators="locate")
 
 
 def test_pickle_export_and_symbolic_uses_are_refused(fmus, tmp_path):

@@ -11,6 +11,7 @@ linearization and an adaptive law as blocks; observers; ``closed_loop`` wiring.
 """
 from .affine import AffineModel, affine, extension_input, extension_state
 from .adaptive import AdaptiveFeedbackLinearization
+from .disturbance import DisturbanceObserver, NominalDisturbance, PIObserver
 from .feedback import FeedbackLinearization
 from .feedforward import FeedforwardLinearization
 from .loop import closed_loop
@@ -22,4 +23,5 @@ from .zero_dynamics import NormalForm, ZeroDynamics
 __all__ = ["affine", "AffineModel", "NormalForm", "ZeroDynamics", "RelativeDegree", "extension_state",
            "extension_input", "FeedbackLinearization", "closed_loop", "SmoothStep",
            "HighGainObserver", "TrackingObserver", "ExtendedLuenberger",
-           "FeedforwardLinearization", "AdaptiveFeedbackLinearization"]
+           "FeedforwardLinearization", "AdaptiveFeedbackLinearization",
+           "DisturbanceObserver", "NominalDisturbance", "PIObserver"]

@@ -37,14 +37,31 @@ Exchange interface; no reference model):
 
 Limitations (refused, not silently wrong, unless said otherwise):
 
-* FMUs with event indicators are refused (``event_indicators="refuse"``, default); with
-  ``event_indicators="ignore"`` they are accepted and their indicators are never evaluated: right
-  only when the FMU's equations are continuous across them (hydronet's own exports: its indicators
-  only mark kinks of smooth kernels). State events, time events (``nextEventTime``) and step events
-  (``fmi2CompletedIntegratorStep`` is never called) of the FMU are not handled.
+* Events (:mod:`hydronet.fmu.state_events`). With ``event_indicators="handle"`` (default) the
+  FMU's event indicators are root functions of the scipy solvers ``bdf``, ``radau``, ``lsoda``:
+  each zero crossing is located (bisection on the step's dense output), the FMU goes through event
+  mode (FMI 2: ``enterEventMode``, ``newDiscreteStates`` until no new discrete states are needed,
+  ``enterContinuousTimeMode``; FMI 3: ``updateDiscreteStates``), states it re-initializes
+  (``valuesOfContinuousStatesChanged``) are read back and the integration restarts from them. Time
+  events (``nextEventTime``) end an integration piece exactly there; ``completedIntegratorStep`` is
+  called after every accepted step (an event or termination it requests is honoured at the end of
+  that step). ``cvodes`` and ``idas`` have no zero-crossing location in hydronet and refuse such a
+  System naming the component. ``event_indicators="ignore"`` is the explicit opt-out: the
+  indicators are never evaluated and no event mode is entered (right only when the FMU's equations
+  are continuous across them, as in hydronet's own exports, whose indicators mark kinks of smooth
+  kernels), and every solver that takes FMUs works; ``"refuse"`` refuses such an FMU when made.
+* With events handled, the FMU is initialized again at the start of every run, its discrete state
+  advances with the run, and one instance serves one run at a time (segments of concurrent runs
+  are serialized by the component's lock; a run whose FMU another run re-initialized in between
+  stops with ``FMUError`` instead of continuing from a foreign state). The FMU's outputs (and
+  everything computed from them) are recorded at each output point during the run, with the FMU in
+  the discrete state of that time. ``nominalsOfContinuousStatesChanged`` is ignored (the circuit's
+  state scaling is fixed). An indicator that crosses zero and back within one solver step is not
+  seen (limit the step with ``max_step``).
 * FMU parameters are fixed when the component is made (``parameters=``); they are not hydronet
   parameters and ``simulate(params=...)`` cannot change them.
-* Solvers: ``cvodes`` (default), ``bdf``, ``radau`` and ``lsoda``. ``idas``, ``init="steady"``,
+* Solvers: ``cvodes`` (default), ``bdf``, ``radau`` and ``lsoda`` (only the last three when
+  events are handled, see above). ``idas``, ``init="steady"``,
   linearization and the other symbolic analyses need SX expressions of the whole DAE and are refused
   naming the component; so are pickling the System and exporting it as an FMU.
 * Threads: one FMU instance per component; every evaluation holds the component's lock, so
@@ -81,7 +98,7 @@ __all__ = ["FMUComponent", "FMUState", "EVENT_POLICIES"]
 DER_PREFIX = "fmu_der_"
 OUT_PREFIX = "fmu_out_"
 STATE_PREFIX = "x_"
-EVENT_POLICIES = ("refuse", "ignore")
+EVENT_POLICIES = ("handle", "ignore", "refuse")
 
 
 @dataclass(frozen=True)
@@ -154,6 +171,11 @@ class _Runtime(FMUInstance):
         self.provides_dd = provides_dd
         self.n_eval = 0
         self.n_jac = 0
+        #: event indicators of the FMU, and whether it declares completedIntegratorStepNotNeeded
+        self.n_indicators = 0
+        self.completed_not_needed = True
+        self.n_events = 0
+        self.next_time: float | None = None      # the time event the FMU announced last
         self._x = np.zeros(self.nx)
         self._dx = np.zeros(self.nx)
         # every input and output Real (Float64): set and get them through ctypes arrays made once
@@ -187,10 +209,13 @@ class _Runtime(FMUInstance):
                     self._fmu.exitInitializationMode()
                     update = self._fmu.newDiscreteStates
                 self._initialized = True
+                self.next_time = None
                 for _ in range(100):          # the event iteration after initialization
-                    needed, terminate = update()[:2]
+                    info = update()
+                    needed, terminate = info[:2]
                     if terminate:
                         raise FMUError(f"{self._where()}: the FMU asked to terminate during its initialization")
+                    self.next_time = float(info[5]) if info[4] else None     # a time event announced
                     if not needed:
                         break
                 self._fmu.enterContinuousTimeMode()
@@ -207,6 +232,64 @@ class _Runtime(FMUInstance):
             if self.nx:
                 self._fmu.getContinuousStates(x.ctypes.data_as(POINTER(c_double)), self.nx)
             return x
+
+    # -- events (used by hydronet.fmu.state_events) ---------------------------------------------
+    def indicators(self, t: float, x: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """The FMU's event indicators at ``(t, x_f, u_f)`` (a new array of ``n_indicators``)."""
+        z = np.zeros(self.n_indicators)
+        if not self.n_indicators:
+            return z
+        with self.lock:
+            self._ready()
+            try:
+                self._load(t, x, u)
+                self._fmu.getEventIndicators(self._ptr(z), self.n_indicators)
+            except Exception as exc:
+                raise self._fail("getEventIndicators", exc, t) from None
+        return z
+
+    def event_update(self, t: float, x: np.ndarray, u: np.ndarray) -> tuple[np.ndarray | None, bool]:
+        """Event mode at ``(t, x_f, u_f)``: enterEventMode, the discrete-state iteration,
+        enterContinuousTimeMode. Returns the new states when the FMU changed them (else None) and
+        whether it asked to terminate; ``next_time`` is set to the announced time event (or None)."""
+        with self.lock:
+            self._ready()
+            update = self._fmu.updateDiscreteStates if self._fmi3 else self._fmu.newDiscreteStates
+            changed = terminate = False
+            try:
+                self._load(t, x, u)
+                self._fmu.enterEventMode()
+                for _ in range(100):
+                    needed, terminate, _, values_changed, time_defined, next_time = update()[:6]
+                    changed = changed or bool(values_changed)
+                    self.next_time = float(next_time) if time_defined else None
+                    if terminate or not needed:
+                        break
+                else:
+                    raise FMUError("the discrete-state iteration did not converge in 100 iterations")
+                # also after a request to terminate: the recorded outputs are evaluated afterwards,
+                # which needs continuous-time mode (setContinuousStates)
+                self._fmu.enterContinuousTimeMode()
+                if terminate:
+                    return None, True
+            except Exception as exc:
+                raise self._fail("the event iteration (event mode)", exc, t) from None
+            self.n_events += 1
+            return (self.states() if changed else None), False
+
+    def completed_step(self, t: float, x: np.ndarray, u: np.ndarray) -> tuple[bool, bool]:
+        """``completedIntegratorStep`` at the accepted point ``(t, x_f, u_f)``: (enter event mode,
+        terminate); (False, False) without a call when the FMU declares it not needed."""
+        if self.completed_not_needed:
+            return False, False
+        with self.lock:
+            self._ready()
+            try:
+                self._load(t, x, u)
+                enter, terminate = self._fmu.completedIntegratorStep(True)
+            except Exception as exc:
+                raise self._fail("completedIntegratorStep", exc, t) from None
+        return bool(enter), bool(terminate)
 
     def outputs_now(self) -> list[float]:
         with self.lock:
@@ -341,7 +424,7 @@ class _FMUFunction(ca.Callback):
         self.nx, self.nu = rt.nx, len(rt._inputs)
         self.nw = rt.nx + len(rt._outputs)
         self.nominal_x = np.asarray(nominal_x, dtype=float)
-        self._jac: _FMUJacobian | None = None
+        self._jacs: list[_FMUJacobian] = []
         self.construct(name, {})
 
     def get_n_in(self) -> int:
@@ -379,9 +462,12 @@ class _FMUFunction(ca.Callback):
         return True
 
     def get_jacobian(self, name, inames, onames, opts):
-        # kept alive here: CasADi holds only a reference to the Python object
-        self._jac = _FMUJacobian(name, self, opts)
-        return self._jac
+        # every Jacobian made is kept alive here: CasADi holds only a reference to the Python
+        # object, and it may ask more than once (several integrators, several threads at a time);
+        # replacing the previous one would free a callback CasADi still calls
+        jac = _FMUJacobian(name, self, opts)
+        self._jacs.append(jac)
+        return jac
 
 
 class _FMUJacobian(ca.Callback):
@@ -439,9 +525,11 @@ class FMUComponent(Component):
     ports : dict of str to str, optional
         Port names for FMU variables (FMU name -> Python identifier); default the FMU name with
         every non-alphanumeric character replaced by ``_``.
-    event_indicators : {"refuse", "ignore"}
-        What to do with an FMU that has event indicators (default ``"refuse"``); ``"ignore"``:
-        accept it and never evaluate them (right only when the FMU is continuous across them).
+    event_indicators : {"handle", "ignore", "refuse"}
+        What to do with an FMU that has event indicators (default ``"handle"``): locate their zero
+        crossings and run the FMU's event mode there (solvers ``bdf``, ``radau``, ``lsoda``; see
+        :mod:`hydronet.fmu.state_events`); ``"ignore"``: never evaluate them (right only when the
+        FMU is continuous across them; every solver); ``"refuse"``: raise when the FMU has any.
 
     Attributes
     ----------
@@ -453,13 +541,18 @@ class FMUComponent(Component):
     directional_derivatives : bool
         True when the Jacobian comes from the FMU's directional derivatives (else finite differences).
     stats : dict
-        ``{"evaluations": ..., "jacobians": ...}``: FMU evaluations and Jacobian evaluations so far.
+        ``{"evaluations": ..., "jacobians": ..., "events": ...}``: FMU evaluations, Jacobian
+        evaluations and event iterations (event mode entered) so far.
+    handles_events : bool
+        True when the FMU has event indicators and ``event_indicators="handle"``.
+    n_indicators : int
+        The FMU's number of event indicators (``numberOfEventIndicators``).
 
     Raises
     ------
     UnsupportedFeatureError
         The FMU has no Model Exchange interface (use :class:`FMUBlock`), has event indicators
-        (unless ``event_indicators="ignore"``), clocks or arrays (refused by the parsing).
+        and ``event_indicators="refuse"``, clocks or arrays (refused by the parsing).
     VariableNameError, ParameterError, NotAnFMUError, PlatformError, FileNotFoundError
         As :class:`FMUBlock`: unknown parameter/start/output/port names, bad values, a file that is
         not an FMU or has no binary for this platform.
@@ -478,19 +571,24 @@ class FMUComponent(Component):
 
     def __init__(self, path: str | PathLike, parameters: Mapping[str, float] | None = None, *,
                  start: Mapping[str, float] | None = None, outputs: Sequence[str] | None = None,
-                 ports: Mapping[str, str] | None = None, event_indicators: str = "refuse") -> None:
+                 ports: Mapping[str, str] | None = None, event_indicators: str = "handle") -> None:
         super().__init__()
         spec = type(self)._spec
         self.interface: FMUBlock = spec["block"]
         self.fmu_states: list[FMUState] = list(spec["states"])
         self.directional_derivatives: bool = spec["provides_dd"]
-        self._runtime: _Runtime = spec.pop("runtime", None) or _Runtime(
-            self.interface, spec["state_vars"], self.directional_derivatives, self.interface.path.name)
+        rt = spec.pop("runtime", None)
+        if rt is None:
+            rt = _Runtime(self.interface, spec["state_vars"], self.directional_derivatives, self.interface.path.name)
+            rt.n_indicators = self.n_indicators if spec["handles"] else 0
+            rt.completed_not_needed = spec["not_needed"] or not spec["handles"]
+        self._runtime: _Runtime = rt
         self._function: _FMUFunction | None = None
 
     @property
     def stats(self) -> dict:
-        return {"evaluations": self._runtime.n_eval, "jacobians": self._runtime.n_jac}
+        return {"evaluations": self._runtime.n_eval, "jacobians": self._runtime.n_jac,
+                "events": self._runtime.n_events}
 
     def input_ports(self) -> list[str]:
         """Port names of the FMU inputs, in the order of ``F``'s input ``u_f``."""
@@ -542,7 +640,7 @@ class FMUComponent(Component):
 
 def _component_class(path: str | PathLike, parameters: Mapping[str, float] | None = None, *,
                      start: Mapping[str, float] | None = None, outputs: Sequence[str] | None = None,
-                     ports: Mapping[str, str] | None = None, event_indicators: str = "refuse") -> type:
+                     ports: Mapping[str, str] | None = None, event_indicators: str = "handle") -> type:
     """The FMUComponent subclass for one FMU: parse, check, initialize once, declare the ports."""
     import xml.etree.ElementTree as ET
 
@@ -561,11 +659,13 @@ def _component_class(path: str | PathLike, parameters: Mapping[str, float] | Non
     n_ind = int(getattr(md, "numberOfEventIndicators", 0) or 0)
     if n_ind and event_indicators == "refuse":
         raise UnsupportedFeatureError(
-            f"FMUComponent({name}): the FMU has {n_ind} event indicator(s); FMUComponent does not handle the "
-            "FMU's state events. Pass event_indicators='ignore' if the FMU's equations are continuous across "
-            "them (its indicators only mark kinks), else use its Co-Simulation interface with FMUBlock")
+            f"FMUComponent({name}): the FMU has {n_ind} event indicator(s) and event_indicators='refuse' was "
+            "given. Use event_indicators='handle' (default: state events located by the solvers bdf, radau, "
+            "lsoda) or 'ignore' if the FMU's equations are continuous across them (its indicators only mark "
+            "kinks)")
     root = ET.fromstring(read_model_description_xml(block.path))
     me = root.find("ModelExchange")
+    not_needed = me is not None and me.get("completedIntegratorStepNotNeeded", "false").strip().lower() == "true"
     attr = "providesDirectionalDerivatives" if block.fmi_version.startswith("3") else "providesDirectionalDerivative"
     provides_dd = me is not None and me.get(attr, "false").strip().lower() == "true"
     state_vars = []
@@ -579,6 +679,9 @@ def _component_class(path: str | PathLike, parameters: Mapping[str, float] | Non
                                           "dimensions); only scalar states are supported")
         state_vars.append((svar, dvar))
     rt = _Runtime(block, state_vars, provides_dd, name)
+    handles = bool(n_ind) and event_indicators == "handle"
+    rt.n_indicators = n_ind if handles else 0          # "ignore": never evaluated
+    rt.completed_not_needed = not_needed or not handles
     rt.initialize(0.0)                        # the states after initialization are the circuit's starts
     x0 = rt.states()
     y0 = rt.outputs_now()
@@ -623,7 +726,10 @@ def _component_class(path: str | PathLike, parameters: Mapping[str, float] | Non
     attrs["__doc__"] = (f"Model Exchange FMU {name} (FMI {block.fmi_version}) as a component: inputs "
                         f"{[p.port for p in block.inputs]}, outputs {[p.port for p in block.outputs]}, "
                         f"states {[s.variable for s in states]}.")
-    attrs["_spec"] = {"block": block, "states": states, "state_vars": state_vars, "provides_dd": provides_dd,
+    attrs["handles_events"] = handles      # read by hydronet.fmu.state_events
+    attrs["n_indicators"] = n_ind
+    attrs["_spec"] = {"block": block, "handles": handles, "not_needed": not_needed, "states": states,
+                      "state_vars": state_vars, "provides_dd": provides_dd,
                       "runtime": rt, "out_nominal": out_nominal,
                       "no_feedthrough": no_feedthrough}
     return type(f"FMUComponent_{ident}", (FMUComponent,), attrs)

@@ -59,6 +59,14 @@ class ScipyBackend:
         self.on_time = None
         self.stopped: tuple[float, np.ndarray] | None = None
         self._message = ""
+        # Model Exchange FMU components with event indicators (hydronet.fmu.FMUComponent): their
+        # state, time and step events need a stepped loop instead of solve_ivp (see fmu.state_events)
+        self._fmu_events = None
+        if getattr(prob.system, "external", None):
+            from ..fmu.state_events import FMUEventDriver, handled_components
+            self._fmu_events = FMUEventDriver(self) if handled_components(prob.system) else None
+            # tear variables recorded at each output point, with the FMUs in that time's discrete state
+            self.has_z = self._fmu_events is not None
 
     def _set_pu(self, p: np.ndarray, u: np.ndarray) -> None:
         w = self._hoisted.w(p)
@@ -96,6 +104,8 @@ class ScipyBackend:
     def run(self, ta: float, tb: float, t_out: np.ndarray, xs0: np.ndarray, zs0: np.ndarray,
             p: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         self._set_pu(p, u)
+        if self._fmu_events is not None:      # FMU events: stepped and restarted in fmu.state_events
+            return self._fmu_events.run(ta, tb, t_out, xs0, p, u)
         kw = {"method": self.method, "rtol": self.rtol, "atol": self.atol, "jac": self._jacobian,
               "t_eval": t_out, "events": self._event_functions() or None}
         if self.max_step:

@@ -147,6 +147,9 @@ def simulate(system: System, t_end: float, *, solver: str = "cvodes", rtol: floa
         ``system`` is not a compiled System (an uncompiled Circuit: compile it first).
     ParameterError, UnknownPathError
         A bad argument (named), a NaN/inf value, an unknown event path.
+    UnsupportedFeatureError
+        A Model Exchange FMU component has event indicators to handle and ``solver`` is not
+        ``bdf``, ``radau`` or ``lsoda`` (see :mod:`hydronet.fmu.state_events`).
     InitializationError
         The start is not physical (non-finite, below vacuum or the vapour pressure, zero bulk modulus).
     SolverError
@@ -165,6 +168,10 @@ def simulate(system: System, t_end: float, *, solver: str = "cvodes", rtol: floa
         raise ParameterError(f"state events need a scipy solver (bdf, radau, lsoda), not '{solver}'")
     if init not in ("start", "steady"):
         raise ParameterError(f"init must be 'start' or 'steady', got {init!r}")
+    if getattr(system, "external", None):
+        # Model Exchange FMU components with event indicators: only the scipy solvers locate them
+        from ..fmu.state_events import check_solver
+        check_solver(system, solver)
     grid = _grid(t_start, t_end, n_points, t_eval)
     p = system.param_vector(params)
     u = system.input_vector(inputs)
