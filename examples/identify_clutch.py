@@ -32,8 +32,8 @@ from pathlib import Path
 import numpy as np
 
 import hydronet as hn
-from hydronet.circuits.clutch_actuation import CLUTCH_DEFAULTS, demand_profile
-from hydronet.components import Clutch, Orifice, PressureControlValve, PressureSource, Table, Tank, Volume
+from hydronet.circuits.clutch_actuation import CLUTCH_DEFAULTS, add_valve_and_clutch, connect_valve_and_clutch
+from hydronet.components import PressureSource, Tank
 from hydronet.errors import SolverError
 from hydronet.estimation import ExtendedKalmanFilter, UnscentedKalmanFilter, fit_parameters
 
@@ -55,18 +55,10 @@ def clutch_fill_circuit() -> hn.Circuit:
     c = hn.Circuit("clutch_fill")
     tank = c.add("tank", Tank(p=1e5))
     supply = c.add("supply", PressureSource(p=v["p_line"]))
-    valve = c.add("valve", PressureControlValve(geometry="triangular", leakage=True, d=v["d_valve"],
-                                                x_min=-v["x_stroke"], x_max=v["x_stroke"]))
-    chamber = c.add("valve_chamber", Volume(V=v["V_valve"], p0=1e5))
-    feed = c.add("feed", Orifice(A=v["A_feed"]))
-    clutch = c.add("clutch", Clutch(A_K=v["A_K"], F_K0=v["F_K0"], c_K=v["c_K"], x_fill=v["x_fill"]))
-    t, f = demand_profile(v)
-    demand = c.add("demand", Table(t, f, units={"y": "N"}))
-    c.connect(tank.port, valve.T)
-    c.connect(supply.port, valve.P)
-    c.connect(valve.A, chamber.port, feed.a)
-    c.connect(feed.b, clutch.port)
-    c.connect(demand.y, valve.F_M)
+    parts = add_valve_and_clutch(c, v, geometry="triangular", leakage=True)
+    c.connect(tank.port, parts.valve.T)
+    c.connect(supply.port, parts.valve.P)
+    connect_valve_and_clutch(c, parts)
     return c
 
 

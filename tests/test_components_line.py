@@ -36,6 +36,23 @@ def steady_bench(L: float, D: float, p_a: float, p_t: float, A_valve: float, eta
     return hn.compile(c)
 
 
+def closing_valve_bench(name: str, fluid: Fluid, p_a: float, line: Line, A0: float, t0: float, duration: float,
+                        p_t: float) -> hn.Circuit:
+    """Supply p_a -> ``line`` -> variable orifice -> tank p_t, the orifice area ramped from ``A0`` to 0
+    [m^2] over ``duration`` from ``t0`` [s] (a valve closure)."""
+    c = hn.Circuit(name, fluid=fluid)
+    src = c.add("src", PressureSource(p=p_a))
+    c.add("line", line)
+    valve = c.add("valve", VariableOrifice())
+    cmd = c.add("cmd", Ramp(offset=A0, height=-A0, t0=t0, duration=duration, units={"y": "m^2"}))
+    tank = c.add("tank", Tank(p=p_t))
+    c.connect(src.port, line.a)
+    c.connect(line.b, valve.a)
+    c.connect(valve.b, tank.port)
+    c.connect(cmd.y, valve.A)
+    return c
+
+
 # --------------------------------------------------------------------------------------------
 # steady flow
 
@@ -161,16 +178,8 @@ def test_joukowsky_at_fast_valve_closure():
     """Low friction (eta 1e-5 Pa s, 25 mm, v0 ~ 0.1 m/s): the valve closes in 1 ms,
     2L/c = 72 ms; the rise at the valve within the first 2L/c is rho c v0 within 1 %."""
     L, D = 50.0, 0.025
-    c = hn.Circuit("wh", fluid=Fluid(Kp=0.0, eta=1e-5))
-    src = c.add("src", PressureSource(p=20.1e5))
-    line = c.add("line", Line(L, D, p0=20.1e5))
-    valve = c.add("valve", VariableOrifice())
-    cmd = c.add("cmd", Ramp(offset=1.7e-5, height=-1.7e-5, t0=5e-3, duration=1e-3, units={"y": "m^2"}))
-    tank = c.add("tank", Tank(p=20e5))
-    c.connect(src.port, line.a)
-    c.connect(line.b, valve.a)
-    c.connect(valve.b, tank.port)
-    c.connect(cmd.y, valve.A)
+    c = closing_valve_bench("wh", Fluid(Kp=0.0, eta=1e-5), 20.1e5, Line(L, D, p0=20.1e5), A0=1.7e-5, t0=5e-3,
+                            duration=1e-3, p_t=20e5)
     T = L / C
     res = hn.simulate(hn.compile(c), 5e-3 + 2 * T, init="steady", n_points=4001, rtol=1e-8, atol=1e-10)
     v0 = res["valve.a.q"][0] / (math.pi * D ** 2 / 4)
@@ -206,16 +215,8 @@ def test_valve_closure_with_friction_follows_the_exact_model():
     low-frequency part of the packing is underestimated) and its peak stays below the
     exact peak (no spurious overshoot; bound: + 0.5 % of rho c v0)."""
     L, D, eta = 50.0, 0.025, 1e-3
-    c = hn.Circuit("wh_f", fluid=Fluid(Kp=0.0, eta=eta))
-    src = c.add("src", PressureSource(p=20.1e5))
-    c.add("line", Line(L, D, p0=20.1e5))
-    valve = c.add("valve", VariableOrifice())
-    cmd = c.add("cmd", Ramp(offset=1.7e-5, height=-1.7e-5, t0=5e-3, duration=1e-3, units={"y": "m^2"}))
-    tank = c.add("tank", Tank(p=20e5))
-    c.connect(src.port, c.components["line"].a)
-    c.connect(c.components["line"].b, valve.a)
-    c.connect(valve.b, tank.port)
-    c.connect(cmd.y, valve.A)
+    c = closing_valve_bench("wh_f", Fluid(Kp=0.0, eta=eta), 20.1e5, Line(L, D, p0=20.1e5), A0=1.7e-5, t0=5e-3,
+                            duration=1e-3, p_t=20e5)
     T = L / C
     res = hn.simulate(hn.compile(c), 5e-3 + 2 * T, init="steady", n_points=4001, rtol=1e-8, atol=1e-10)
     q = res["valve.a.q"]
@@ -313,16 +314,8 @@ def test_friction_fit_matches_the_bessel_expression():
 def test_mass_conservation_over_a_transient():
     """d V_c/dt = q_a - q_b (constant bulk modulus): the stored volume follows the integrated
     boundary flows through a valve closure and the ringing after it."""
-    c = hn.Circuit("mass", fluid=Fluid(Kp=0.0))
-    src = c.add("src", PressureSource(p=40e5))
-    line = c.add("line", Line(8.0, 0.01, p0=40e5, n_modes=8))
-    valve = c.add("valve", VariableOrifice())
-    cmd = c.add("cmd", Ramp(offset=3e-6, height=-3e-6, t0=2e-3, duration=2e-3, units={"y": "m^2"}))
-    tank = c.add("tank", Tank(p=1e5))
-    c.connect(src.port, line.a)
-    c.connect(line.b, valve.a)
-    c.connect(valve.b, tank.port)
-    c.connect(cmd.y, valve.A)
+    c = closing_valve_bench("mass", Fluid(Kp=0.0), 40e5, Line(8.0, 0.01, p0=40e5, n_modes=8), A0=3e-6, t0=2e-3,
+                            duration=2e-3, p_t=1e5)
     res = hn.simulate(hn.compile(c), 0.05, init="steady", n_points=20001, rtol=1e-10, atol=1e-12)
     net = res["line.a.q"] + res["line.b.q"]                     # into the line at a and at b
     cum = np.concatenate([[0.0], np.cumsum(0.5 * (net[1:] + net[:-1]) * np.diff(res.t))])

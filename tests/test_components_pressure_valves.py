@@ -85,12 +85,18 @@ def test_reducing_valve_is_an_open_orifice_below_its_band_and_closed_above():
 # ---- pilot-operated check valve ----------------------------------------------------------------
 
 
-@functools.lru_cache(maxsize=None)
-def pilot_check() -> hn.System:
-    c = two_port_bench(PilotOperatedCheckValve(), p_a=1e5, p_b=101e5)
+def piloted_bench(valve, p_b: float) -> hn.System:
+    """``two_port_bench`` of a piloted valve (a at 1 bar, b at ``p_b``) with a pilot pressure source
+    ``px`` (1 bar) on its ``pilot`` port, compiled."""
+    c = two_port_bench(valve, p_a=1e5, p_b=p_b)
     px = c.add("px", PressureSource(p=1e5))
     c.connect(px.port, c.components["dut"].pilot)
     return hn.compile(c)
+
+
+@functools.lru_cache(maxsize=None)
+def pilot_check() -> hn.System:
+    return piloted_bench(PilotOperatedCheckValve(), p_b=101e5)
 
 
 def test_pilot_check_passes_free_flow_above_cracking():
@@ -122,10 +128,7 @@ def test_pilot_check_blocks_reverse_flow_unless_piloted_at_the_pilot_ratio(p_loa
 
 @functools.lru_cache(maxsize=None)
 def counterbalance() -> hn.System:
-    c = two_port_bench(CounterbalanceValve(), p_a=1e5, p_b=61e5)
-    px = c.add("px", PressureSource(p=1e5))
-    c.connect(px.port, c.components["dut"].pilot)
-    return hn.compile(c)
+    return piloted_bench(CounterbalanceValve(), p_b=61e5)
 
 
 def test_counterbalance_holds_the_load_until_load_plus_ratio_times_pilot_reaches_the_setting():

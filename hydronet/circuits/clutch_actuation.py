@@ -18,6 +18,7 @@ from __future__ import annotations
 import functools
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -28,7 +29,8 @@ from ..errors import ParameterError
 from ..util import suggest
 from .registry import register
 
-__all__ = ["clutch_actuation", "CLUTCH_DEFAULTS", "demand_profile", "ShiftMetrics", "shift_metrics"]
+__all__ = ["clutch_actuation", "add_valve_and_clutch", "connect_valve_and_clutch", "ValveClutchParts",
+           "CLUTCH_DEFAULTS", "demand_profile", "ShiftMetrics", "shift_metrics"]
 
 #: default settings: value, unit, source
 CLUTCH_DEFAULTS = {
@@ -70,6 +72,62 @@ def demand_profile(v: dict[str, float]) -> tuple[list[float], list[float]]:
     return t, f
 
 
+class ValveClutchParts(NamedTuple):
+    """The components of :func:`add_valve_and_clutch`."""
+
+    valve: PressureControlValve
+    chamber: Volume
+    feed: Orifice
+    clutch: Clutch
+    demand: Table
+
+
+def add_valve_and_clutch(c: Circuit, v: dict[str, float], geometry: str = "triangular",
+                         leakage: bool = True) -> ValveClutchParts:
+    """Add the consumer side of :func:`clutch_actuation` to ``c`` (connect it with
+    :func:`connect_valve_and_clutch`): the pressure control valve driven by the solenoid force table
+    of :func:`demand_profile`, the volume behind it and the feed orifice to the clutch.
+
+    Adds the components ``valve`` (:class:`~hydronet.components.PressureControlValve`, stops at
+    ``+-x_stroke``), ``valve_chamber`` (``V_valve``), ``feed`` (orifice ``A_feed``), ``clutch``
+    (:class:`~hydronet.components.Clutch`) and ``demand`` (the force table [N]).
+
+    Parameters
+    ----------
+    c : Circuit
+        The circuit the components are added to (the names above must be free).
+    v : dict of str to float
+        Values by the keys of ``CLUTCH_DEFAULTS`` (SI units; ``d_valve, x_stroke, V_valve, A_feed, A_K,
+        F_K0, c_K, x_fill`` and the timing and force keys of :func:`demand_profile`).
+    geometry : {"rectangular", "triangular", "circular"}
+        Notch geometry of the valve's edges, default "triangular".
+    leakage : bool
+        Leakage model on the valve edges, default True.
+
+    Returns
+    -------
+    ValveClutchParts
+        ``(valve, chamber, feed, clutch, demand)``; the caller connects the valve's supply ``P`` and
+        tank ``T`` ports.
+    """
+    valve = c.add("valve", PressureControlValve(geometry=geometry, leakage=leakage, d=v["d_valve"],
+                                                x_min=-v["x_stroke"], x_max=v["x_stroke"]))
+    chamber = c.add("valve_chamber", Volume(V=v["V_valve"], p0=1e5))
+    feed = c.add("feed", Orifice(A=v["A_feed"]))
+    clutch = c.add("clutch", Clutch(A_K=v["A_K"], F_K0=v["F_K0"], c_K=v["c_K"], x_fill=v["x_fill"]))
+    t, f = demand_profile(v)
+    demand = c.add("demand", Table(t, f, units={"y": "N"}))
+    return ValveClutchParts(valve, chamber, feed, clutch, demand)
+
+
+def connect_valve_and_clutch(c: Circuit, parts: ValveClutchParts) -> None:
+    """Connect the parts of :func:`add_valve_and_clutch`: ``valve.A -> valve_chamber -> feed ->
+    clutch`` and the force table into the solenoid input ``valve.F_M``."""
+    c.connect(parts.valve.A, parts.chamber.port, parts.feed.a)
+    c.connect(parts.feed.b, parts.clutch.port)
+    c.connect(parts.demand.y, parts.valve.F_M)
+
+
 @register("clutch_actuation", "pump, main regulator, pressure control valve and clutch; fill-then-ramp shift")
 def clutch_actuation(geometry: str = "triangular", leakage: bool = True, **overrides: float) -> Circuit:
     """Clutch actuation circuit (thesis chapter 4).
@@ -102,20 +160,12 @@ def clutch_actuation(geometry: str = "triangular", leakage: bool = True, **overr
     reg = c.add("regulator", SpoolBody(m=v["m_reg"], d=v["d_reg"], c=v["c_reg"], A_F=v["A_reg"],
                                        F0=-v["A_reg"] * (v["p_line"] - 1e5), x_min=-2e-3, x_max=2e-3))
     reg_edge = c.add("regulator_edge", RectangularEdge(direction=-1, u=v["u_reg"], D=v["D_reg"]))
-    valve = c.add("valve", PressureControlValve(geometry=geometry, leakage=leakage, d=v["d_valve"],
-                                                x_min=-v["x_stroke"], x_max=v["x_stroke"]))
-    chamber = c.add("valve_chamber", Volume(V=v["V_valve"], p0=1e5))
-    feed = c.add("feed", Orifice(A=v["A_feed"]))
-    clutch = c.add("clutch", Clutch(A_K=v["A_K"], F_K0=v["F_K0"], c_K=v["c_K"], x_fill=v["x_fill"]))
-    t, f = demand_profile(v)
-    demand = c.add("demand", Table(t, f, units={"y": "N"}))
+    parts = add_valve_and_clutch(c, v, geometry=geometry, leakage=leakage)
 
-    c.connect(tank.port, pump.inlet, reg_edge.b, valve.T)
-    c.connect(pump.outlet, line.port, reg.feedback, reg_edge.a, valve.P)
+    c.connect(tank.port, pump.inlet, reg_edge.b, parts.valve.T)
+    c.connect(pump.outlet, line.port, reg.feedback, reg_edge.a, parts.valve.P)
     c.connect(reg.flange, reg_edge.flange)
-    c.connect(valve.A, chamber.port, feed.a)
-    c.connect(feed.b, clutch.port)
-    c.connect(demand.y, valve.F_M)
+    connect_valve_and_clutch(c, parts)
     c.metadata.update(
         t_end=0.6, n_points=1201, solver="cvodes",
         plot=["line.port.p", "clutch.p_K", "clutch.x_K", "demand.y"],

@@ -59,15 +59,14 @@ from __future__ import annotations
 from typing import Any, Iterable
 
 from ..circuit import Circuit
-from ..components import (Clutch, ConstantForce, Damper, Fixed, Fluid, Orifice, PistonVolume, PressureControlValve,
-                          PressureForce, SpoolValve3Way, Tank, Volume)
+from ..components import Clutch, Fluid, Orifice, PressureControlValve, SpoolValve3Way, Tank
 from ..core import Component, Eq, HydraulicPort, Parameter, Variable, der
 from ..errors import ParameterError
 from .clutch_actuation import CLUTCH_DEFAULTS
 from .pressure_control_valve import PCV_DEFAULTS
 from .registry import register
 from .vane_pump import _values
-from .vane_pump_servo import (VANE_PUMP_SERVO_DEFAULTS, ActiveEdge, ServoCamRing, design_equilibrium,
+from .vane_pump_servo import (VANE_PUMP_SERVO_DEFAULTS, ActiveEdge, add_servo_pump, design_equilibrium,
                               ring_position_for_flow)
 
 __all__ = ["transmission", "TRANSMISSION_DEFAULTS", "LoadDemand", "with_start", "operating_point", "SERVO_INPUT",
@@ -152,21 +151,10 @@ class LoadDemand(Component):
 
 
 def _add_pump(c: Circuit, tank: Any, v: dict[str, float], servo: str, leakage: bool = True) -> Any:
-    """The servo-valve vane pump of ``vane_pump_servo`` (same components and names, without its load
-    orifice); returns the line volume."""
-    ring = c.add("ring", ServoCamRing(n=v["n"], b=v["b"], R=v["R"], z=v["z"], e0=v["e_max"], delta=v["delta"],
-                                      alpha=v["alpha"], C_leak=v["C_leak"], m=v["m_PS"], d=v["d_PS"], c=v["k_S"],
-                                      F0=v["F_S0"]))
-    housing = c.add("housing", Fixed())
-    damper = c.add("actuator_damper", Damper(d=v["d_act"]))
-    line = c.add("line", Volume(V=v["V_10"], p0=v["p_T"]))
-    push = c.add("line_force", PressureForce(A=v["A_S2"], direction=-1))
-    chamber = c.add("chamber", PistonVolume(V0=v["V_S0"], A=v["A_S1"], direction=1, p0=v["p_T"]))
-    vent = c.add("vent", ConstantForce(F=-(v["A_S1"] - v["A_S2"]) * v["p_T"]))
-    c.connect(housing.flange, damper.a)
-    c.connect(ring.flange, damper.b, push.flange, chamber.flange, vent.flange)
-    c.connect(tank.port, ring.inlet)
-    c.connect(ring.outlet, line.port, push.port)
+    """The servo-valve vane pump of ``vane_pump_servo`` (its :func:`add_servo_pump`: same components and
+    names, without its load orifice) with the servo valve of ``servo`` and the start point; returns the
+    line volume."""
+    ring, line, chamber = add_servo_pump(c, tank, v)
     if servo == "valve":
         sv = c.add("servo", SpoolValve3Way(position="signal", geometry="rectangular", leakage=leakage, D=v["D_V"],
                                            u_PA=v["u_V"], u_AT=v["u_V"], dr=v["dr_V"], dp_t=v["dp_t"]))

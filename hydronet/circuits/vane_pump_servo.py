@@ -59,7 +59,7 @@ Sources are tagged as in ``docs``: Table 6.2 of the thesis [F]; reconstructed [R
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -72,7 +72,7 @@ from ..errors import ParameterError
 from .registry import register
 from .vane_pump import VANE_PUMP_SYSTEM_DEFAULTS, _values, displacement
 
-__all__ = ["vane_pump_servo", "VANE_PUMP_SERVO_DEFAULTS", "ServoCamRing", "ActiveEdge", "delivered_flow",
+__all__ = ["vane_pump_servo", "add_servo_pump", "ServoPumpParts", "VANE_PUMP_SERVO_DEFAULTS", "ServoCamRing", "ActiveEdge", "delivered_flow",
            "ring_position_for_flow", "hold_point", "hydraulic_frequency", "column_damping_ratio", "design_equilibrium",
            "EDGES", "SPOOL_INPUT", "SOLENOID_INPUT", "RING_POSITION", "LINE_PRESSURE", "CHAMBER_PRESSURE"]
 
@@ -354,6 +354,69 @@ class ActiveEdge(HydraulicTwoPort):
 # the circuit
 
 
+class ServoPumpParts(NamedTuple):
+    """The components of :func:`add_servo_pump` a circuit wires on (the servo valve connects to
+    ``line.port`` and ``chamber.port``; the start values go to all three)."""
+
+    ring: ServoCamRing
+    line: Volume
+    chamber: PistonVolume
+
+
+def add_servo_pump(c: Circuit, tank: Any, v: dict[str, float],
+                   load: HydraulicTwoPort | None = None) -> ServoPumpParts:
+    """Add the servo-valve vane pump without its servo valve to ``c``: equations (8.1)-(8.3) of the
+    module docstring less the valve flow ``Q_PS - Q_ST`` (and the load ``q_load`` unless ``load``).
+
+    Adds the components ``ring`` (:class:`ServoCamRing`), ``housing``, ``actuator_damper`` (the
+    actuator damper ``d_act`` [R] between housing and ring), ``line`` (pump chamber volume
+    ``V_10``), ``line_force`` (``-A_S2*p_1`` on the ring), ``chamber`` (actuator chamber ``V_S0 +
+    A_S1*x_S``) and ``vent`` (the constant ``-(A_S1 - A_S2)*p_T`` that makes the two areas' forces
+    gauge forces), and connects the ring's flange to the damper, both pressure areas and the vent,
+    the ring's inlet to ``tank.port`` and its outlet to the line. With ``load`` also the component
+    ``load`` from the line (``a``) to the tank (``b``). Start values are left to the caller.
+
+    Parameters
+    ----------
+    c : Circuit
+        The circuit the components are added to (names above must be free).
+    tank : Tank
+        The tank component the pump sucks from (its ``port``).
+    v : dict of str to float
+        Values by the keys of ``VANE_PUMP_SERVO_DEFAULTS`` (SI units; at least the ring, spring,
+        line, chamber and area keys ``n, b, R, z, e_max, delta, alpha, C_leak, m_PS, d_PS, k_S,
+        F_S0, d_act, V_10, p_T, A_S1, A_S2, V_S0``).
+    load : HydraulicTwoPort, optional
+        The consumer on the line (``vane_pump_servo``: the load orifice ``A_load``); default none.
+
+    Returns
+    -------
+    ServoPumpParts
+        ``(ring, line, chamber)``: the servo valve connects to ``line.port`` (P) and
+        ``chamber.port`` (A).
+    """
+    ring = c.add("ring", ServoCamRing(n=v["n"], b=v["b"], R=v["R"], z=v["z"], e0=v["e_max"], delta=v["delta"],
+                                      alpha=v["alpha"], C_leak=v["C_leak"], m=v["m_PS"], d=v["d_PS"], c=v["k_S"],
+                                      F0=v["F_S0"]))
+    housing = c.add("housing", Fixed())
+    damper = c.add("actuator_damper", Damper(d=v["d_act"]))
+    line = c.add("line", Volume(V=v["V_10"], p0=v["p_T"]))
+    push = c.add("line_force", PressureForce(A=v["A_S2"], direction=-1))
+    chamber = c.add("chamber", PistonVolume(V0=v["V_S0"], A=v["A_S1"], direction=1, p0=v["p_T"]))
+    vent = c.add("vent", ConstantForce(F=-(v["A_S1"] - v["A_S2"]) * v["p_T"]))
+    if load is not None:
+        c.add("load", load)
+    c.connect(housing.flange, damper.a)
+    c.connect(ring.flange, damper.b, push.flange, chamber.flange, vent.flange)
+    c.connect(tank.port, ring.inlet)
+    if load is None:
+        c.connect(ring.outlet, line.port, push.port)
+    else:
+        c.connect(ring.outlet, line.port, push.port, load.a)
+        c.connect(load.b, tank.port)
+    return ServoPumpParts(ring, line, chamber)
+
+
 @register("vane_pump_servo", "vane pump (Table 6.2) whose actuation chamber is fed by a servo valve: flow control "
                              "plant, input spool position (relative degree 3) or solenoid force (5)")
 def vane_pump_servo(valve_dynamics: bool = False, edge: str = "both", **overrides: float) -> Circuit:
@@ -403,26 +466,12 @@ def vane_pump_servo(valve_dynamics: bool = False, edge: str = "both", **override
                              f"(edge='both')")
     c = Circuit("vane_pump_servo", fluid=Fluid(eta=v["eta"]), description=__doc__)
     tank = c.add("tank", Tank(p=v["p_T"]))
-    ring = c.add("ring", ServoCamRing(n=v["n"], b=v["b"], R=v["R"], z=v["z"], e0=v["e_max"], delta=v["delta"],
-                                  alpha=v["alpha"], C_leak=v["C_leak"], m=v["m_PS"], d=v["d_PS"], c=v["k_S"],
-                                  F0=v["F_S0"]))
-    housing = c.add("housing", Fixed())
-    damper = c.add("actuator_damper", Damper(d=v["d_act"]))
-    line = c.add("line", Volume(V=v["V_10"], p0=v["p_T"]))
-    push = c.add("line_force", PressureForce(A=v["A_S2"], direction=-1))
-    chamber = c.add("chamber", PistonVolume(V0=v["V_S0"], A=v["A_S1"], direction=1, p0=v["p_T"]))
-    vent = c.add("vent", ConstantForce(F=-(v["A_S1"] - v["A_S2"]) * v["p_T"]))
-    load = c.add("load", Orifice(A=v["A_load"]))
+    ring, line, chamber = add_servo_pump(c, tank, v, load=Orifice(A=v["A_load"]))
     # start at the ring held at q_start (the design point of the laws), chamber balancing it
     start = design_equilibrium(ring_position_for_flow(v["q_start"], **v), **v)
     ring.set_start("flange.s", start[RING_POSITION])
     line.set_start("port.p", start[LINE_PRESSURE])
     chamber.set_start("port.p", start[CHAMBER_PRESSURE] + (v["dp_S0"] if edge == "both" else 0.0))
-    c.connect(housing.flange, damper.a)
-    c.connect(ring.flange, damper.b, push.flange, chamber.flange, vent.flange)
-    c.connect(tank.port, ring.inlet)
-    c.connect(ring.outlet, line.port, push.port, load.a)
-    c.connect(load.b, tank.port)
     if edge == "both":
         valve_kw = dict(geometry="rectangular", leakage=True, D=v["D_V"], u_PA=v["u_V"], u_AT=v["u_V"],
                         dr=v["dr_V"], dp_t=v["dp_t"])

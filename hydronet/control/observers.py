@@ -107,6 +107,15 @@ class ObserverBlock(ModelBlock):
                    for j in range(n)]
         self._check_observable(what, at)
 
+    def _setup_poles(self, model: Any, poles: Sequence[complex], x0: Sequence[float] | None, what: str,
+                     at: Any = None) -> None:
+        """:meth:`_setup` for an observer designed by its ``n`` error poles [1/s] (one per model state):
+        checks their number, then declares the coefficients of their polynomial."""
+        if len(list(poles)) != model.nx:
+            raise ParameterError(f"{what}: {model.nx} poles are needed (one per state), got "
+                                 f"{len(list(poles))}")
+        self._setup(model, gains_from_poles(poles, f"{what} poles"), x0, what, at)
+
     def _check_observable(self, what: str, at: Any) -> None:
         m = self.model
         n = m.nx
@@ -165,6 +174,14 @@ class ObserverBlock(ModelBlock):
         eqs += [Eq(res, 0) for res in loops]
         eqs += [Eq(self.sig(self._out[s]), xh[k]) for k, s in enumerate(m.states)]
         return eqs
+
+
+def _solve_last_unit(M: ca.SX, n: int) -> ca.SX:
+    """``v`` with ``M v = e_n`` (the last unit vector; ``M`` n x n, the observability matrix of the
+    Ackermann formulas)."""
+    e_n = ca.DM.zeros(n, 1)
+    e_n[n - 1] = 1.0
+    return ca.solve(M, e_n) if n > 1 else e_n / M
 
 
 def _observability(model: Any, field: ca.SX, n: int) -> ca.SX:
@@ -244,10 +261,7 @@ class ExtendedLuenberger(ObserverBlock):
 
     def __init__(self, model: Any, *, poles: Sequence[complex], x0: Sequence[float] | None = None,
                  at: Any = None, **kwargs: Any) -> None:
-        if len(list(poles)) != model.nx:
-            raise ParameterError(f"ExtendedLuenberger: {model.nx} poles are needed (one per state), got "
-                                 f"{len(list(poles))}")
-        self._setup(model, gains_from_poles(poles, "ExtendedLuenberger poles"), x0, "ExtendedLuenberger", at)
+        self._setup_poles(model, poles, x0, "ExtendedLuenberger", at)
         super().__init__(**kwargs)
 
     def _gain(self, F: ca.SX, u: ca.SX) -> ca.SX:
@@ -267,9 +281,7 @@ class ExtendedLuenberger(ObserverBlock):
         for j in range(1, n + 1):
             power = ca.mtimes(power, A)
             pA = pA + power * (c[j] if j < n else 1.0)
-        e_n = ca.DM.zeros(n, 1)
-        e_n[n - 1] = 1.0
-        v = ca.solve(O, e_n) if n > 1 else e_n / O
+        v = _solve_last_unit(O, n)
         return ca.mtimes(pA, v)
 
 
@@ -290,10 +302,7 @@ class TrackingObserver(ObserverBlock):
 
     def __init__(self, model: Any, *, poles: Sequence[complex], x0: Sequence[float] | None = None,
                  at: Any = None, **kwargs: Any) -> None:
-        if len(list(poles)) != model.nx:
-            raise ParameterError(f"TrackingObserver: {model.nx} poles are needed (one per state), got "
-                                 f"{len(list(poles))}")
-        self._setup(model, gains_from_poles(poles, "TrackingObserver poles"), x0, "TrackingObserver", at)
+        self._setup_poles(model, poles, x0, "TrackingObserver", at)
         super().__init__(**kwargs)
 
     def _gain(self, F: ca.SX, u: ca.SX) -> ca.SX:
@@ -301,9 +310,7 @@ class TrackingObserver(ObserverBlock):
         n = m.nx
         iv = m.implicit
         Q = _observability(m, F, n)
-        e_n = ca.DM.zeros(n, 1)
-        e_n[n - 1] = 1.0
-        v = ca.solve(Q, e_n) if n > 1 else e_n / Q
+        v = _solve_last_unit(Q, n)
         A = iv.jacobian(F)
         c = self._char_coeffs() + [1.0]
         total = c[0] * v

@@ -453,13 +453,26 @@ class FMUInstance:
     """A loaded FMU instance and typed access to its variables, shared by :class:`FMUSampledBlock`
     (Co-Simulation) and :class:`hydronet.fmu.component.FMUComponent` (Model Exchange).
 
-    The user sets ``block`` (an :class:`FMUBlock`: the parsed model description), ``messages``
-    (a deque), ``_fmi3`` and ``_fmu`` / ``_logger`` / ``_callbacks`` / ``_initialized`` (None / False).
+    The user calls :meth:`_init_instance` with the :class:`FMUBlock` (the parsed model description)
+    before loading the FMU.
     """
 
     block: FMUBlock
     messages: "deque[str]"
     _fmi3: bool
+
+    def _init_instance(self, block: FMUBlock) -> None:
+        """Attach ``block`` with no instance loaded yet: the message log (the last 20), the FMI
+        version flag and the ``(port, value reference, type)`` lists of the inputs and outputs."""
+        self.block = block
+        self.messages = deque(maxlen=20)
+        self._fmu: Any = None
+        self._initialized = False
+        self._callbacks: Any = None
+        self._logger: Any = None
+        self._fmi3 = block.fmi_version.startswith("3")
+        self._inputs = [(p.port, p.value_reference, p.type) for p in block.inputs]
+        self._outputs = [(p.port, p.value_reference, p.type) for p in block.outputs]
 
     def _where(self) -> str:
         return f"{getattr(self, 'path', None) or type(self).__name__} ({self.block.path.name})"
@@ -581,18 +594,10 @@ class FMUSampledBlock(SampledBlock, FMUInstance):
 
     def __init__(self, block: FMUBlock) -> None:
         super().__init__()
-        self.block = block
+        self._init_instance(block)
         self.step = float(block.step)
         self.order = block.order
         self._warned_step = False
-        self.messages: deque[str] = deque(maxlen=20)
-        self._fmu: Any = None
-        self._initialized = False
-        self._callbacks: Any = None
-        self._logger: Any = None
-        self._fmi3 = block.fmi_version.startswith("3")
-        self._inputs = [(p.port, p.value_reference, p.type) for p in block.inputs]
-        self._outputs = [(p.port, p.value_reference, p.type) for p in block.outputs]
 
     # -- SampledBlock hooks ----------------------------------------------------------------------
     #: SampledBlock.end (a no-op) comes first in the method order: the FMU's terminate and free

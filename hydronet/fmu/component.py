@@ -78,7 +78,6 @@ from __future__ import annotations
 
 import math
 import threading
-from collections import deque
 from dataclasses import dataclass
 from os import PathLike
 from typing import Any, Mapping, Sequence
@@ -151,20 +150,12 @@ class _Runtime(FMUInstance):
     """
 
     def __init__(self, block: FMUBlock, states: list[tuple[Any, Any]], provides_dd: bool, label: str) -> None:
-        self.block = block
-        self.messages: deque[str] = deque(maxlen=20)
-        self._fmu: Any = None
-        self._initialized = False
-        self._callbacks: Any = None
-        self._logger: Any = None
-        self._fmi3 = block.fmi_version.startswith("3")
+        self._init_instance(block)
         self.label = label
         self.lock = threading.RLock()
         self.nx = len(states)
         self.state_vrs = [int(s.valueReference) for s, _ in states]
         self.der_vrs = [int(d.valueReference) for _, d in states]
-        self._inputs = [(p.port, p.value_reference, p.type) for p in block.inputs]
-        self._outputs = [(p.port, p.value_reference, p.type) for p in block.outputs]
         real = ("Real", "Float64", "Float32")
         self.real_in = [k for k, p in enumerate(block.inputs) if p.type in real]
         self.real_out = [k for k, p in enumerate(block.outputs) if p.type in real]
