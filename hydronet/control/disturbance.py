@@ -187,8 +187,8 @@ class DisturbanceObserver(_LoadEstimator):
         Further load states of the model held at the given values (not estimated; output
         ``x_hat_<load>`` constant, tunable ``w0_<load>``).
 
-    Other parameters (tunable)
-    --------------------------
+    Other Parameters
+    ----------------
     k_<load> : ``L/beta_0``; ``p_<path>``: the model's belief about the plant parameters.
     """
 
@@ -236,8 +236,8 @@ class PIObserver(_LoadEstimator):
     hold : dict, optional
         Further load states held at the given values (as :class:`DisturbanceObserver`).
 
-    Other parameters (tunable)
-    --------------------------
+    Other Parameters
+    ----------------
     L_P_<load> [1/s], L_I_<load> [load unit/(state unit*s)]: the injection gains.
     """
 

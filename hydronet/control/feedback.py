@@ -218,8 +218,8 @@ class FeedbackLinearization(LinearizingLaw):
     y_ref : RealOutput
         The (filtered) reference the law tracks (``y_ref_<i>``), for plots and error checks.
 
-    Other parameters (tunable)
-    --------------------------
+    Other Parameters
+    ----------------
     k_<j> (``k_<i>_<j>``) : the gains; ``filter_pole`` (``filter_pole_<i>``); ``p_<path>``: a copy
     of every plant parameter (default ``model.p_default``): the law's belief about the plant,
     which may differ from the plant's own value (robustness against parameter mismatch).
