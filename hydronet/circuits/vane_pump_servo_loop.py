@@ -18,16 +18,31 @@ asked of its ideal edge: the loop cancels the
 2.2 kHz oil column of the chamber, and a few per cent of error in the edge's flow gain is a
 velocity feedback of that order times ``omega_h^2`` (~1e7 1/s^2), far beyond the placed gains.
 
-Observers (``observer="high_gain"`` / ``"tracking"``) measure the ring position only and estimate
-the four states on the two-edge ideal model ``vane_pump_servo(edge="ideal")`` (one input per
-edge; :class:`EdgeSplit` turns the spool command into the two edge openings).
+Observers (``observer="high_gain"`` / ``"tracking"`` / ``"luenberger"``) measure the ring position
+only and estimate the four states on the two-edge ideal model ``vane_pump_servo(edge="ideal")``
+(one input per edge; :class:`EdgeSplit` turns each law's command into its edge opening).
 
-Status of the observers: from an exact start the extended Luenberger observer follows the
-plant (relative errors ~1e-3 from the ideal edges); from a wrong start (1 % or 20 % on the
-pressures) none of the three has run through yet on this plant (the integrator stalls at ~1e-9 s:
-the estimate's oil column and the large injection gains, e.g. ~1e14 Pa/(s m) for the high-gain
-observer with ``chi`` = 600, whose observability map from the ring position is nearly singular in
-the ``p_1``/``p_S`` direction). ``observer_in_loop=False`` runs an observer beside the law.
+Status of the single-output observers: with the pole choice below (oil column kept, slow modes
+at -5000 1/s) the extended Luenberger observer from the ring position alone also runs through
+from 20 % off in the loop (chamber-pressure error 1.6e5 -> 1.8e4 Pa at 5 ms -> 19 Pa at 80 ms,
+measured once, not in a test); with four poles at -600 1/s it does not finish 0.08 s within
+90 s of CPU. The high-gain observer (``chi`` = 600) injects ~1e14 Pa/(s m): the observability map
+from the ring position is nearly singular in the ``p_1``/``p_S`` direction; it and the tracking
+observer (four poles at -600 1/s) do not finish 0.08 s within 90 s of CPU either (measured).
+``observer_in_loop=False`` runs an observer beside the law.
+
+``observer="two_output"`` measures the line pressure as well and uses
+:class:`~hydronet.control.observers_multi.PlacedGainObserver` (constant gain placed on the
+linearization in scaled states). With the plant's own oil-column pair kept as observer poles and
+the two slow modes moved beyond its decay, ``observer_poles=(-2475.68 +- 13529.8j, -5000, -5001)``,
+it converges from 20 % off with the law running on the estimate: errors below 1 % of each state's
+range within 2 ms, ~1e-5 after 5 ms, and the loop tracks a 24 -> 36 l/min step to 0.2 %
+(tests/test_control_observers_servo.py); the wrong start kicks the flow by ~19 % first. Slower
+slow modes (-500, -2000 1/s) let the law vent the chamber to tank before the estimate settles
+(the integrator stops at 0.9 / 3.8 ms). The observers get the edge openings the laws demanded of
+their ideal edges (:class:`EdgeSplit` of each law's command), not the real spool position, whose
+leakage flow near the overlap the ideal model lacks (a velocity bias of ~1e-4 m/s otherwise, which
+stalled the tracking with the law on the estimate).
 
 ``valve_dynamics=True`` runs the law designed *without* valve dynamics on the plant *with* them:
 the spool command becomes the solenoid force ``k_V*x_V`` (the centring spring's static force),
@@ -55,7 +70,7 @@ __all__ = ["vane_pump_servo_loop", "EdgeSelector", "EdgeSplit", "MultiSine", "de
            "CONTROLLERS", "OBSERVERS", "STATES", "flow_reference"]
 
 CONTROLLERS = ("flc", "feedforward", "adaptive")
-OBSERVERS = ("none", "high_gain", "tracking", "luenberger")
+OBSERVERS = ("none", "high_gain", "tracking", "luenberger", "two_output")
 #: the plant states the laws use, in the order of the design models
 STATES = (CHAMBER_PRESSURE, LINE_PRESSURE, RING_POSITION, "ring.v")
 
@@ -227,6 +242,18 @@ def _observer_model(key: tuple) -> Any:
     return affine(system, ["servo_drop.x", "servo_rise.x"], [RING_POSITION])
 
 
+@functools.lru_cache(maxsize=8)
+def _two_output_model(key: tuple) -> Any:
+    from ..control import affine
+    return affine(_observer_model(key).system, ["servo_drop.x", "servo_rise.x"], [RING_POSITION, LINE_PRESSURE])
+
+
+def two_output_observer_model(**overrides: float) -> Any:
+    """The two-edge ideal model with two measurements, the ring position and the line pressure
+    (``observer="two_output"``; cached per setting)."""
+    return _two_output_model(_key(overrides))
+
+
 def observer_model(**overrides: float) -> Any:
     """The two-edge ideal model (inputs ``servo_drop.x``, ``servo_rise.x``, output the ring
     position) the observers run on (cached per setting)."""
@@ -261,10 +288,13 @@ def vane_pump_servo_loop(controller: str = "flc", observer: str = "none", *, val
         linearization (:class:`~hydronet.control.FeedforwardLinearization`) or the adaptive law
         (:class:`~hydronet.control.AdaptiveFeedbackLinearization`) estimating the ring damping
         ``d_PS`` (plant parameter ``ring.d``); each as a drop and a rise law.
-    observer : {"none", "high_gain", "tracking"}
+    observer : {"none", "high_gain", "tracking", "luenberger", "two_output"}
         Full state feedback from ideal taps ("none"), or the ring position measured and the state
         estimated by :class:`~hydronet.control.HighGainObserver` (gain ``chi``) or
         :class:`~hydronet.control.TrackingObserver` (``observer_poles``).
+        ``"two_output"``: :class:`~hydronet.control.observers_multi.PlacedGainObserver` measuring the
+        ring position and the line pressure (``observer_poles``, four distinct values; see the module
+        docstring for a choice that converges).
     valve_dynamics : bool
         Run the laws (designed without valve dynamics) on the plant with them.
     reference : Component, optional
@@ -329,7 +359,8 @@ def vane_pump_servo_loop(controller: str = "flc", observer: str = "none", *, val
 
     # taps on the plant states (ideal measurements)
     noise = dict(noise or {})
-    measured = list(STATES) if observer == "none" or not observer_in_loop else [RING_POSITION]
+    observed = [RING_POSITION, LINE_PRESSURE] if observer == "two_output" else [RING_POSITION]
+    measured = list(STATES) if observer == "none" or not observer_in_loop else observed
     for path in noise:
         if path not in measured:
             raise ParameterError(f"vane_pump_servo_loop: noise on '{path}', which is not measured "
@@ -384,7 +415,7 @@ def vane_pump_servo_loop(controller: str = "flc", observer: str = "none", *, val
         for path in STATES:
             feed(path, signals[path])
     if observer != "none":
-        om = observer_model(**overrides)
+        om = observer_model(**overrides) if observer != "two_output" else two_output_observer_model(**overrides)
         x0 = np.array([x_start[s] for s in om.states]) * (1.0 + observer_error)
         x0[om.states.index("ring.v")] = observer_error * 0.01
         x0[om.states.index(RING_POSITION)] = x_start[RING_POSITION]     # starts at its measurement
@@ -392,14 +423,26 @@ def vane_pump_servo_loop(controller: str = "flc", observer: str = "none", *, val
             obs = ctl.HighGainObserver(om, chi=chi, x0=x0)
         elif observer == "tracking":
             obs = ctl.TrackingObserver(om, poles=list(observer_poles), x0=x0)
+        elif observer == "two_output":
+            from ..control.observers_multi import PlacedGainObserver
+            obs = PlacedGainObserver(om, poles=list(observer_poles), x0=x0,
+                                     at=np.array([x_start[s] for s in om.states]))
         else:
             obs = ctl.ExtendedLuenberger(om, poles=list(observer_poles), x0=x0)
         loop.add("observer", obs)
+        # the ideal model's edges get the openings the laws demanded of their ideal edges (the
+        # flow the selector makes the real valve pass), not the real spool position: near the
+        # overlap the real valve's leakage and cone pass a flow the ideal edges would not, a
+        # model error the observer turns into a velocity bias (measured ~1e-4 m/s, which stalls
+        # the tracking when the law runs on the estimate)
         split = loop.add("split", EdgeSplit(u=v["u_V"]))
-        loop.connect(selector.y, split.x)
+        split_rise = loop.add("split_rise", EdgeSplit(u=v["u_V"]))
+        loop.connect(laws["drop"].input_port(0), split.x)
+        loop.connect(laws["rise"].input_port(0), split_rise.x)
         loop.connect(split.x_drop, obs.input_port(0))
-        loop.connect(split.x_rise, obs.input_port(1))
-        loop.connect(signals[RING_POSITION], obs.measurement_port(0))
+        loop.connect(split_rise.x_rise, obs.input_port(1))
+        for k, path in enumerate(observed):
+            loop.connect(signals[path], obs.measurement_port(k))
         if observer_in_loop:
             for path in STATES:
                 feed(path, obs.estimate_port(path))

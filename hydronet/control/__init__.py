@@ -16,6 +16,7 @@ from .feedback import FeedbackLinearization
 from .feedforward import FeedforwardLinearization
 from .loop import closed_loop
 from .observers import ExtendedLuenberger, HighGainObserver, TrackingObserver
+from .observers_multi import PlacedGainObserver, placed_observer_gain
 from .trajectories import SmoothStep
 from .relative_degree import RelativeDegree
 from .zero_dynamics import NormalForm, ZeroDynamics
@@ -24,4 +25,4 @@ __all__ = ["affine", "AffineModel", "NormalForm", "ZeroDynamics", "RelativeDegre
            "extension_input", "FeedbackLinearization", "closed_loop", "SmoothStep",
            "HighGainObserver", "TrackingObserver", "ExtendedLuenberger",
            "FeedforwardLinearization", "AdaptiveFeedbackLinearization",
-           "DisturbanceObserver", "NominalDisturbance", "PIObserver"]
+           "DisturbanceObserver", "NominalDisturbance", "PIObserver", "PlacedGainObserver", "placed_observer_gain"]

@@ -1,9 +1,17 @@
 """Normal form and linearized zero dynamics of an input-affine model (thesis chapter 7).
 
 Normal form: ``xi`` stacks ``h_i, L_f h_i, ..., L_f^{r_i - 1} h_i`` for every output (Byrnes-Isidori
-external coordinates); the internal coordinates ``eta`` are a complement made of states: the
-``n - sum(r)`` states that a column-pivoted QR of the scaled Jacobian ``d xi/dx`` does *not* pick
-(the states least involved in ``xi``), so ``x -> (xi, eta)`` is a local diffeomorphism at the point.
+external coordinates). All rank decisions use ``d xi/dx`` in scaled states (``x = D x_s``) with its
+rows normalized to unit length: the rows' own units differ by many decades (on the transmission a
+pressure's row against its rate's, ~1e14 per scaled state), which an unequilibrated SVD or
+condition number reads as a rank deficiency although the row space is the same. With a
+well-defined vector relative degree and a regular decoupling matrix the rows are independent
+(``d xi/dx`` times ``[g, ad_f g, ..]`` is block anti-triangular with the decoupling matrix on its
+anti-diagonal), so the refusal is kept only for a numerically dependent set of rows and names them.
+The internal coordinates ``eta`` are the ``n - sum(r)`` states that a column-pivoted QR of the
+equilibrated Jacobian does *not* pick (the states least involved in ``xi``) when ``(xi, eta)`` is
+then well conditioned (``STATE_COMPLEMENT_COND``); otherwise the orthonormal complement of the row
+space (SVD), ``eta = V^T D^-1 x``, which always is (named ``+0.7*line.port.p/D ...``).
 Their dynamics ``eta' = f_eta(x) + g_eta(x) u`` are kept with the input (the thesis' form whose
 internal dynamics depend on ``u``, not the input-free Byrnes-Isidori form, which needs
 ``L_g eta = 0``).
@@ -46,6 +54,66 @@ def _scale(model: "AffineModel", x: np.ndarray) -> np.ndarray:
     return scale
 
 
+#: the row-equilibrated, state-scaled ``d xi/dx`` is rank deficient when ``s_min / s_max`` is below this
+XI_RANK_RTOL = 1e-12
+#: largest condition number of the equilibrated ``[d xi/dx; d eta/dx]`` accepted for a complement of states;
+#: above it the orthonormal complement is used instead
+STATE_COMPLEMENT_COND = 1e8
+
+
+def _equilibrated(model: "AffineModel", T: np.ndarray, scale: np.ndarray, names: list[str],
+                  degrees: tuple[int, ...], x_at: np.ndarray) -> np.ndarray:
+    """``d xi/dx`` in scaled states (``x = D x_s``) with every row normalized to unit length.
+
+    Row scaling does not change the row space (so neither the complement nor the zero dynamics),
+    but the rows differ by many decades in their own units (a pressure and its rate: 1e6 against
+    1e10 per scaled state), and an SVD or condition number of the unequilibrated matrix reads that
+    spread as a rank deficiency. Refuses (``ModelError``) only a genuinely dependent set of rows.
+    """
+    ts = T * scale[None, :]
+    norms = np.linalg.norm(ts, axis=1)
+    where = ", ".join(f"{s}={v:.6g}" for s, v in zip(model.states, x_at))
+    if np.any(norms == 0):
+        dead = [names[i] for i in np.flatnonzero(norms == 0)]
+        raise ModelError(f"control: the normal form does not exist at {where}: d({', '.join(dead)})/dx = 0 "
+                         f"there (relative degree {degrees}); evaluate at another operating point")
+    tn = ts / norms[:, None]
+    u, sv, _ = np.linalg.svd(tn, full_matrices=False)
+    if sv[-1] <= XI_RANK_RTOL * sv[0]:
+        weights = np.abs(u[:, -1])
+        dep = [names[i] for i in np.flatnonzero(weights > 0.1 * weights.max())]
+        raise ModelError(
+            f"control: the normal form does not exist at {where}: the differentials of {', '.join(dep)} are "
+            f"linearly dependent there (singular values of the row-equilibrated, state-scaled d xi/dx "
+            f"{np.array2string(sv, precision=3)}), so (xi, eta) is no coordinate change for any eta; with a "
+            f"well-defined relative degree {degrees} this only happens where L_g L_f^(r-1) h is negligible "
+            f"against the other terms: evaluate at another operating point")
+    return tn
+
+
+def _complement(tn: np.ndarray, rho: int) -> tuple[list[int], np.ndarray | None]:
+    """Internal coordinates: the states a column-pivoted QR of ``tn`` picks last (the states least
+    involved in ``xi``) when they make a well-conditioned coordinate change; otherwise ``([], V)``
+    with ``V`` an orthonormal basis of ``ker(tn)`` (from the SVD), which always does."""
+    n = tn.shape[1]
+    if rho == n:
+        return [], None
+    _, _, piv = scipy.linalg.qr(tn, pivoting=True)
+    internal = sorted(int(j) for j in piv[rho:])
+    sel = np.zeros((n - rho, n))
+    sel[np.arange(n - rho), internal] = 1.0
+    if np.linalg.cond(np.vstack([tn, sel])) <= STATE_COMPLEMENT_COND:
+        return internal, None
+    _, _, vt = np.linalg.svd(tn)
+    return [], vt[rho:].T
+
+
+def _combination_name(model: "AffineModel", v: np.ndarray) -> str:
+    """A readable name of the internal coordinate ``v . x_s`` (its three largest weights)."""
+    order = np.argsort(-np.abs(v))[:3]
+    return " ".join(f"{v[j]:+.3g}*{model.states[j]}/D" for j in order if abs(v[j]) > 1e-3)
+
+
 @dataclass(frozen=True)
 class NormalForm:
     """Coordinates ``(xi, eta)`` of an input-affine model at a point.
@@ -57,7 +125,8 @@ class NormalForm:
     xi_names : list of str
         ``"<output>"``, ``"L_f^1 <output>"``, ... in the order of ``xi``.
     internal_states : list of str
-        The states used as internal coordinates ``eta`` (``n - sum(r)`` of them).
+        The internal coordinates ``eta`` (``n - sum(r)`` of them): state paths, or, where no set of
+        states complements ``xi`` well, names of the orthonormal combinations ``v . x/D``.
     transform : casadi.Function
         ``(x, p) -> (xi, eta)``.
     jacobian : numpy.ndarray
@@ -148,23 +217,26 @@ def normal_form(model: "AffineModel", at: Any = None) -> NormalForm:
     t_fun = iv.function("xi_jacobian", [iv.jacobian(xi)], ["T"])
     T = np.asarray(t_fun(x_at, p), dtype=float).reshape(rho, n)
     scale = _scale(model, x_at)
-    ts = T * scale
-    ts = ts / np.linalg.norm(ts, axis=1, keepdims=True)
-    _, _, piv = scipy.linalg.qr(ts, pivoting=True)
-    internal = sorted(int(j) for j in piv[rho:])
+    tn = _equilibrated(model, T, scale, names, info.degrees, x_at)
+    internal, basis = _complement(tn, rho)
     x_sym = iv.x
-    eta = ca.vertcat(*[x_sym[j] for j in internal]) if internal else ca.SX(0, 1)
-    sel = np.zeros((len(internal), n))
-    for row, j in enumerate(internal):
-        sel[row, j] = 1.0
+    if basis is None:
+        eta = ca.vertcat(*[x_sym[j] for j in internal]) if internal else ca.SX(0, 1)
+        sel = np.zeros((len(internal), n))
+        for row, j in enumerate(internal):
+            sel[row, j] = 1.0
+        internal_names = [model.states[j] for j in internal]
+    else:
+        # no set of states complements xi well: eta = V^T D^-1 x, the orthonormal complement of
+        # the row space of the scaled d xi/dx (a linear coordinate change, exact for any point)
+        sel = basis.T / scale[None, :]
+        eta = ca.mtimes(ca.DM(sel), x_sym)
+        internal_names = [_combination_name(model, basis[:, k]) for k in range(basis.shape[1])]
     jac = np.vstack([T, sel])
-    if np.linalg.cond(jac * scale) > 1e12:
-        raise ModelError(f"control: no complement of states makes (xi, eta) a coordinate change at the point "
-                         f"(d xi/dx rank deficient); relative degree {info.degrees}")
     decoupling = ca.vertcat(*[model.lie_g_expr(r - 1, i) for i, r in enumerate(info.degrees)])
     alpha = ca.vertcat(*[model.lie_expr(r, i) for i, r in enumerate(info.degrees)])
     u = ca.SX.sym("u", model.nu)
-    eta_dot = ca.mtimes(sel, model._f + ca.mtimes(model._g, u)) if internal else ca.SX(0, 1)
+    eta_dot = ca.mtimes(ca.DM(sel), model._f + ca.mtimes(model._g, u)) if sel.shape[0] else ca.SX(0, 1)
     if iv.nz:
         inner = iv.function("eta_dot_u", [ca.substitute(eta_dot, u, ca.SX.zeros(model.nu))], ["f_eta"])
         g_eta = iv.function("g_eta", [ca.jacobian(eta_dot, u)], ["g_eta"])
@@ -174,7 +246,7 @@ def normal_form(model: "AffineModel", at: Any = None) -> NormalForm:
     else:
         internal_fun = ca.Function("internal_dynamics", [x_sym, u, iv.p], [eta_dot], ["x", "u", "p"], ["eta_dot"])
     return NormalForm(
-        relative_degree=info.degrees, xi_names=names, internal_states=[model.states[j] for j in internal],
+        relative_degree=info.degrees, xi_names=names, internal_states=internal_names,
         transform=iv.function("normal_coordinates", [xi, eta], ["xi", "eta"]), jacobian=jac,
         alpha=iv.function("alpha", [alpha], ["b"]), decoupling=iv.function("decoupling", [decoupling], ["A"]),
         internal_dynamics=internal_fun, x=x_at, p=p, xi_jacobian=T)
@@ -204,6 +276,7 @@ def zero_dynamics(model: "AffineModel", at: Any = None) -> ZeroDynamics:
     scale = _scale(model, x_at)
     js = np.asarray(jac, dtype=float) / scale[:, None] * scale[None, :]
     ts = nf.xi_jacobian * scale[None, :]
+    ts = ts / np.linalg.norm(ts, axis=1, keepdims=True)     # equilibrated rows: same kernel, honest SVD
     if rho == n:
         basis = np.zeros((n, 0))
         matrix = np.zeros((0, 0))
