@@ -169,3 +169,19 @@ class ModelBlock(DynamicBlock):
             res = out.pop()
             return out, [res[k] for k in range(iv.nz)]
         return out, []
+
+
+class EstimatePorts:
+    """Mixin of observer blocks: ``estimate_port(state)``, the RealOutput that carries the
+    estimate of a model state (``self._out`` maps state path -> port name)."""
+
+    _out: dict[str, str]
+
+    def estimate_port(self, state: str):
+        """The RealOutput with the estimate of model state ``state``."""
+        if state not in self._out:
+            from ..errors import UnknownPathError
+            from ..util import suggest
+            raise UnknownPathError(f"{type(self).__name__}: '{state}' is not an estimated state"
+                                   f"{suggest(state, list(self._out))}")
+        return self.port(self._out[state])

@@ -54,7 +54,7 @@ import numpy as np
 
 from ..core import Eq, Parameter, RealInput, RealOutput, Variable, der
 from ..errors import ModelError, ParameterError
-from .blocks import ModelBlock, mangle
+from .blocks import EstimatePorts, ModelBlock, mangle
 from .design import gains_from_poles, substitute
 
 __all__ = ["HighGainObserver", "ExtendedLuenberger", "TrackingObserver", "ObserverBlock"]
@@ -64,7 +64,7 @@ def _suffix(j: int, n: int) -> str:
     return "" if n == 1 else f"_{j}"
 
 
-class ObserverBlock(ModelBlock):
+class ObserverBlock(EstimatePorts, ModelBlock):
     """Shared machinery of the observers (see the module docstring).
 
     Parameters
@@ -132,15 +132,6 @@ class ObserverBlock(ModelBlock):
                              f"smaller model, or check at another point (at=)")
 
     # -- ports by meaning ----------------------------------------------------------------------
-    def estimate_port(self, state: str):
-        """The RealOutput with the estimate of model state ``state``."""
-        if state not in self._out:
-            from ..errors import UnknownPathError
-            from ..util import suggest
-            raise UnknownPathError(f"{type(self).__name__}: '{state}' is not an estimated state"
-                                   f"{suggest(state, list(self._out))}")
-        return self.port(self._out[state])
-
     def measurement_port(self, k: int = 0):
         """The RealInput of measurement ``k`` (only 0)."""
         if k != 0:

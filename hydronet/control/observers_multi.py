@@ -32,9 +32,8 @@ import numpy as np
 import scipy.signal
 
 from ..core import Eq, RealInput, RealOutput, Variable, der
-from ..errors import ModelError, ParameterError, UnknownPathError
-from ..util import suggest
-from .blocks import ModelBlock, mangle
+from ..errors import ModelError, ParameterError
+from .blocks import EstimatePorts, ModelBlock, mangle
 
 __all__ = ["PlacedGainObserver", "placed_observer_gain"]
 
@@ -98,7 +97,7 @@ def placed_observer_gain(model: Any, poles: Sequence[complex], at: Any = None,
     return L, np.linalg.eigvals(A - L @ C)
 
 
-class PlacedGainObserver(ModelBlock):
+class PlacedGainObserver(EstimatePorts, ModelBlock):
     """Multi-output observer with a constant gain placed on the scaled linearization (module docstring).
 
     Parameters
@@ -138,13 +137,6 @@ class PlacedGainObserver(ModelBlock):
         self._u = [self._declare("u" + ("" if model.nu == 1 else f"_{j}"), RealInput(f"plant input {model.inputs[j]}"))
                    for j in range(model.nu)]
         super().__init__(**kwargs)
-
-    def estimate_port(self, state: str):
-        """The RealOutput with the estimate of model state ``state``."""
-        if state not in self._out:
-            raise UnknownPathError(f"PlacedGainObserver: '{state}' is not an estimated state"
-                                   f"{suggest(state, list(self._out))}")
-        return self.port(self._out[state])
 
     def measurement_port(self, k: int = 0):
         """The RealInput of measurement ``k`` (``model.outputs[k]``)."""
