@@ -14,9 +14,13 @@ Wiring
   (:mod:`hydronet.control.taps`): the owning component is replaced in the copy by an identical
   instance with an extra ``RealOutput tap_<local>`` (``m.v`` -> ``m.tap_v``), an ideal measurement.
   Every plant variable can be measured this way (states, port pressures and flows, forces).
-  With an observer, the states it estimates come from its ``x_hat`` outputs and its measurements
-  ``y`` from taps of the variables it names (``observer.measured``); states it does not estimate
-  are still tapped.
+  With an observer, the states it estimates come from its ``x_hat`` outputs and *every* one of its
+  measurements from a tap: measurement ``k`` (``observer.measured[k]``, or
+  ``observer.model.outputs[k]`` for an observer without ``measured``) drives
+  ``observer.measurement_port(k)`` -- one port ``y`` for the single-output observers, ``y_0, y_1,
+  ...`` for :class:`~hydronet.control.observers_multi.PlacedGainObserver` and the disturbance
+  observers of :mod:`hydronet.control.disturbance` (which measure states, not model outputs).
+  States the observer does not estimate are still tapped.
 * Names: the plant keeps every component name and path (so ``result["m.a.s"]`` is the same
   variable in open and closed loop); the law, reference and observer are added as ``names``
   (default ``{"law": "law", "reference": "ref", "observer": "observer", "ext": "ext"}``).
@@ -59,6 +63,34 @@ def _signal_group(port: Port, connections: list[tuple[Port, ...]]) -> list[Port]
     return list(group.values())
 
 
+def _observer_measurements(observer: Any) -> list[str]:
+    """The plant paths an observer measures, in the order of its measurement ports.
+
+    ``observer.measured`` where the block has it (every observer of :mod:`hydronet.control`),
+    else ``observer.model.outputs``; each index must have a ``measurement_port``, so that no
+    measurement input is left unconnected (an unconnected RealInput would become a free system
+    input, i.e. a measurement of zero).
+    """
+    measured = getattr(observer, "measured", None)
+    if measured is None:
+        model = getattr(observer, "model", None)
+        if model is None or not hasattr(model, "outputs"):
+            raise ConnectionError_(f"closed_loop: the observer {type(observer).__name__} names no measurements; "
+                                   "it needs 'measured' (plant paths) or a 'model' with 'outputs'")
+        measured = model.outputs
+    paths = [str(path) for path in measured]
+    if not hasattr(observer, "measurement_port"):
+        raise ConnectionError_(f"closed_loop: the observer {type(observer).__name__} has no measurement_port(k); "
+                               "an observer block needs one RealInput per measured variable")
+    for k, path in enumerate(paths):
+        try:
+            observer.measurement_port(k)
+        except (IndexError, KeyError) as exc:
+            raise ConnectionError_(f"closed_loop: the observer {type(observer).__name__} measures {paths} but has "
+                                   f"no measurement port {k} (for '{path}'): {exc}") from exc
+    return paths
+
+
 def _reference_outputs(ref: Any, n: int, where: str) -> list[Port]:
     """The RealOutputs of a reference block: ``y`` and, for ``n > 1``, ``d1 .. d<n-1>``."""
     ports = ref.__dict__.get("_ports", {})
@@ -90,10 +122,12 @@ def closed_loop(circuit: Circuit, law: Any, reference: Any, observer: Any = None
         ``names["reference"]`` (``ref``; ``ref_<i>`` for several).
     observer : observer block, optional
         :class:`~hydronet.control.HighGainObserver`, :class:`~hydronet.control.TrackingObserver` or
-        :class:`~hydronet.control.ExtendedLuenberger`; its estimates replace the tapped states.
+        :class:`~hydronet.control.ExtendedLuenberger` (one measurement),
+        :class:`~hydronet.control.observers_multi.PlacedGainObserver` (several) or a disturbance
+        observer; its estimates replace the tapped states and every measurement port is wired.
     measure : list of str, optional
-        Plant variable paths fed to the observer's measurement inputs, in its order (default
-        ``observer.measured``). Without an observer it must be omitted or list every model
+        Plant variable paths fed to the observer's measurement inputs ``measurement_port(k)``, in
+        its order (default ``observer.measured``, else ``observer.model.outputs``). Without an observer it must be omitted or list every model
         state (full state feedback).
     name : str, optional
         Circuit name (default ``<circuit name>_closed_loop``).
@@ -110,7 +144,8 @@ def closed_loop(circuit: Circuit, law: Any, reference: Any, observer: Any = None
         A model input or state, or a measured path, that the plant does not have.
     ConnectionError_
         A plant input that is not a ``RealInput``; a reference block without the outputs needed;
-        an observer that does not fit the law (inputs).
+        an observer that does not fit the law (inputs) or lacks a measurement port for one of
+        its measured variables.
     ModelError
         A name of an added block already used in the plant; ``measure`` without an observer that
         misses states.
@@ -163,11 +198,13 @@ def closed_loop(circuit: Circuit, law: Any, reference: Any, observer: Any = None
         for s in observer.model.states:
             est_ports[s] = observer.estimate_port(s)
     needed = [s for s in model.states if s not in est_ports and s not in model.extended.values()]
-    meas_paths = list(measure) if (observer is not None and measure is not None) else (
-        list(observer.measured) if observer is not None else [])
-    if observer is not None and len(meas_paths) != len(observer.measured):
-        raise ModelError(f"closed_loop: the observer measures {len(observer.measured)} variables "
-                         f"{observer.measured}, measure= gives {len(meas_paths)}")
+    # every measurement of the observer (one for the single-output observers, several for
+    # PlacedGainObserver and the disturbance observers), in the order of its measurement ports
+    obs_measured = _observer_measurements(observer) if observer is not None else []
+    meas_paths = list(measure) if (observer is not None and measure is not None) else obs_measured
+    if observer is not None and len(meas_paths) != len(obs_measured):
+        raise ModelError(f"closed_loop: the observer measures {len(obs_measured)} variables "
+                         f"{obs_measured}, measure= gives {len(meas_paths)}")
     for path in needed + meas_paths:
         owner, local = _owner_local(system, path)
         tap_requests.setdefault(owner, [])
