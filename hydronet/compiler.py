@@ -13,6 +13,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from .core.symbolic_lock import SYMBOLIC_LOCK
 from .assembly.flatten import FlatModel, flatten
 from .circuit import Circuit
 from .core.symbols import time as TIME
@@ -49,16 +50,17 @@ def compile(circuit: Circuit, *, name: str | None = None) -> System:  # noqa: A0
     t0 = _time.perf_counter()
     # the symbolic graph is millions of small objects without reference cycles; the cyclic
     # collector rescanning it is a third of the compile time at 10^4 states
-    gc_was_enabled = gc.isenabled()
-    gc.disable()
-    try:
-        flat = flatten(circuit)
-        lowered = _lower_constraints(flat)
-        _check_defaults(flat, lowered)
-        system = _build(flat, name or circuit.name, lowered)
-    finally:
-        if gc_was_enabled:
-            gc.enable()
+    with SYMBOLIC_LOCK:                 # CasADi's graph building is not thread-safe (see symbolic_lock)
+        gc_was_enabled = gc.isenabled()
+        gc.disable()
+        try:
+            flat = flatten(circuit)
+            lowered = _lower_constraints(flat)
+            _check_defaults(flat, lowered)
+            system = _build(flat, name or circuit.name, lowered)
+        finally:
+            if gc_was_enabled:
+                gc.enable()
     return system.with_compile_time(_time.perf_counter() - t0)
 
 

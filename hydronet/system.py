@@ -16,6 +16,7 @@ from typing import Any, Callable, Hashable
 import casadi as ca
 import numpy as np
 
+from .core.symbolic_lock import SYMBOLIC_LOCK
 from .errors import InitializationError, ParameterError, UnknownPathError
 from .util import suggest
 
@@ -127,7 +128,8 @@ class SystemCache:
             items = self._local.__dict__.setdefault("items", {})
             if key not in items:
                 self.misses += 1
-                items[key] = build()
+                with SYMBOLIC_LOCK:
+                    items[key] = build()
             else:
                 self.hits += 1
             return items[key]
@@ -137,11 +139,12 @@ class SystemCache:
             return value
         except KeyError:
             pass
-        with self._lock:
-            if key not in self._items:
-                self.misses += 1
-                self._items[key] = build()
-            return self._items[key]
+        with SYMBOLIC_LOCK:                 # before the cache's own lock: builders nest across caches
+            with self._lock:
+                if key not in self._items:
+                    self.misses += 1
+                    self._items[key] = build()
+                return self._items[key]
 
     def __contains__(self, key: Hashable) -> bool:
         return key in self._items

@@ -47,7 +47,8 @@ def test_compiling_twice_gives_the_same_system():
 
 
 def test_compile_is_thread_safe():
-    """60 compiles on 4 threads (the derivative registry used to be one global stack)."""
+    """60 compiles on 4 threads (the derivative registry used to be one global stack; CasADi graph
+    building segfaulted in 1 of 8 runs before compiles took SYMBOLIC_LOCK)."""
     circuits = [_pcv(geometry=g) for g in ("rectangular", "triangular", "circular", "rectangular")]
     ref = {id(c): hn.compile(c).report for c in circuits}
 
