@@ -6,7 +6,7 @@ import os
 import pytest
 
 import hydronet as hn
-from hydronet.components import FixedDisplacementPump, Fluid, LaminarResistance, Orifice, PressureSource, Tank, Volume
+from hydronet.components import ControlledFlowSource, FixedDisplacementPump, Fluid, LaminarResistance, Orifice, PressureSource, Tank, Volume
 
 
 def constant_e_fluid(E: float = 1.5e9) -> Fluid:
@@ -67,6 +67,19 @@ def pump_into_closed_volume() -> hn.Circuit:
     v = c.add("vol", Volume(V=1e-5))
     c.connect(t.port, p.inlet)
     c.connect(p.outlet, v.port)
+    return c
+
+
+def fed_series_orifices(E: float = 1.5e9) -> hn.Circuit:
+    """Controlled flow into a volume drained through two orifices in series (a torn node), constant E."""
+    c = hn.Circuit("series", fluid=constant_e_fluid(E))
+    src = c.add("src", ControlledFlowSource())
+    vol = c.add("vol", Volume(V=1e-4, p0=50e5))
+    o1, o2 = c.add("o1", Orifice(A=1e-6)), c.add("o2", Orifice(A=2e-6))
+    tank = c.add("tank", Tank(p=1e5))
+    c.connect(src.port, vol.port, o1.a)
+    c.connect(o1.b, o2.a)
+    c.connect(o2.b, tank.port)
     return c
 
 

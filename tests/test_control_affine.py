@@ -10,11 +10,10 @@ import pytest
 
 import hydronet as hn
 from hydronet import control as ctl
-from hydronet.components import (ControlledFlowSource, Damper, Fixed, Force, Mass, Orifice, PistonVolume, Spring,
-                                 Tank, Volume)
+from hydronet.components import ControlledFlowSource, Damper, Fixed, Force, Mass, PistonVolume, Spring, Volume
 from hydronet.errors import HydronetError, ModelError, UnknownPathError
 
-from conftest import constant_e_fluid
+from conftest import constant_e_fluid, fed_series_orifices
 
 E, A, V0, M, K, D = 1.5e9, 1e-4, 1e-5, 2.0, 1e4, 50.0
 
@@ -206,15 +205,7 @@ def test_mimo_singular_decoupling_matrix_refused():
 
 def series_orifices() -> hn.System:
     """Controlled flow into a volume drained through two orifices in series (a torn node)."""
-    c = hn.Circuit("series", fluid=constant_e_fluid(E))
-    src = c.add("src", ControlledFlowSource())
-    vol = c.add("vol", Volume(V=1e-4, p0=50e5))
-    o1, o2 = c.add("o1", Orifice(A=1e-6)), c.add("o2", Orifice(A=2e-6))
-    tank = c.add("tank", Tank(p=1e5))
-    c.connect(src.port, vol.port, o1.a)
-    c.connect(o1.b, o2.a)
-    c.connect(o2.b, tank.port)
-    return hn.compile(c)
+    return hn.compile(fed_series_orifices(E))
 
 
 def test_tear_variables_eliminated_by_the_implicit_function_theorem():
@@ -259,7 +250,8 @@ def test_refusals_name_the_path_and_the_fix(cyl):
         ctl.affine(hn.compile(c), ["src.u"], ["vol.port.p"])
     # an output the input does not reach
     c2 = hn.Circuit("unreached", fluid=constant_e_fluid(E))
-    s2, v2, v3 = c2.add("src", ControlledFlowSource()), c2.add("v2", Volume(V=1e-4)), c2.add("v3", Volume(V=1e-4))
+    s2, v2 = c2.add("src", ControlledFlowSource()), c2.add("v2", Volume(V=1e-4))
+    c2.add("v3", Volume(V=1e-4))                  # a volume no input reaches
     c2.connect(s2.port, v2.port)
     c2.add("other", Fixed())
     with pytest.raises(ModelError, match="not reached"):

@@ -11,11 +11,11 @@ import hydronet as hn
 from hydronet import analysis as an
 from hydronet import control as ctl
 from hydronet.components import (Constant, ControlledFlowSource, Damper, Fixed, Force, LaminarResistance, Mass,
-                                 Orifice, PistonVolume, Sine, Spring, Step, Tank, Volume)
+                                 PistonVolume, Sine, Spring, Step, Tank, Volume)
 from hydronet.control.trajectories import smoothstep_polynomial
 from hydronet.errors import ConnectionError_, HydronetError, ModelError, ParameterError, UnknownPathError
 
-from conftest import constant_e_fluid
+from conftest import constant_e_fluid, fed_series_orifices
 from test_control_affine import SquareFlowSource
 
 E, A, V0, M, K, D = 1.5e9, 1e-4, 1e-5, 2.0, 1e4, 50.0
@@ -203,15 +203,7 @@ def test_mimo_decoupled_and_coupled_plants(coupled):
 
 
 def series_orifices() -> hn.Circuit:
-    c = hn.Circuit("series", fluid=constant_e_fluid(E))
-    src = c.add("src", ControlledFlowSource())
-    vol = c.add("vol", Volume(V=1e-4, p0=50e5))
-    o1, o2 = c.add("o1", Orifice(A=1e-6)), c.add("o2", Orifice(A=2e-6))
-    tank = c.add("tank", Tank(p=1e5))
-    c.connect(src.port, vol.port, o1.a)
-    c.connect(o1.b, o2.a)
-    c.connect(o2.b, tank.port)
-    return c
+    return fed_series_orifices(E)
 
 
 def test_torn_loops_of_the_plant_become_equations_of_the_law():

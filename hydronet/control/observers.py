@@ -148,7 +148,7 @@ class ObserverBlock(EstimatePorts, ModelBlock):
 
     def _gain(self, F: ca.SX, u: ca.SX) -> ca.SX:
         """The gain ``l`` (n x 1) in the model's symbols ``(x, z, p)`` and ``u`` (see subclasses)."""
-        raise NotImplementedError
+        raise NotImplementedError(f"{type(self).__name__} must define _gain()")
 
     def equations(self) -> list[Eq]:
         m = self.model

@@ -162,10 +162,10 @@ class _KalmanFilter:
                         repairs=self.repairs)
 
     def _predict(self, z, P, ta, tb, u, breaks):  # pragma: no cover - abstract
-        raise NotImplementedError
+        raise NotImplementedError(f"{type(self).__name__} must define _predict()")
 
     def _update(self, z, P, t, y, u):  # pragma: no cover - abstract
-        raise NotImplementedError
+        raise NotImplementedError(f"{type(self).__name__} must define _update()")
 
 
 def _log_mask(system: Any, paths: list[str], guess: np.ndarray, log_params: Any, what: str) -> np.ndarray:
