@@ -175,3 +175,149 @@ def test_load_demand_follows_its_set_value_with_its_time_constant():
     expect = 2e-5 * (1.0 - np.exp(-res.t / 4e-3))
     assert np.max(np.abs(res["load.w"] - expect)) < 1e-9
     assert res["load.port.q"][-1] == pytest.approx(res["load.w"][-1])
+
+
+# -- the chapter-8 overlap (50 um): dead band of the decoupling matrix and overlap compensation ----------
+U_50 = 5e-5
+CH4 = {**CHANNELS, T.SECONDARY_AREA: T.SECONDARY_FLOW}
+
+
+@pytest.fixture(scope="module")
+def lapped():
+    """Plants with the 50 um servo overlap (uncompensated and compensated), the operating point of the
+    compensated one and the design model (ideal edge, overlap as offset, area state)."""
+    comp = hn.compile(T.transmission(servo="compensated", u_V=U_50))
+    op = T.operating_point(comp, P_K, Q_SEC, u_V=U_50)
+    x = dict(zip(comp.states, op.x))
+    ds = hn.compile(T.with_start(T.transmission(servo="ideal", tau_w=1e6, consumer="estimated", u_V=U_50), x))
+    model = ctl.affine(ds, [T.SERVO_INPUT, T.SOLENOID_INPUT], [T.CLUTCH_PRESSURE, T.SECONDARY_FLOW],
+                       extend=[T.SERVO_INPUT], params={T.SERVO_INPUT: U_50})
+    return comp, op, x, model
+
+
+def _lapped_loop(servo, x, model, refs, observer):
+    pc = T.with_start(T.transmission(servo=servo, u_V=U_50), x)
+    return hn.compile(ctl.closed_loop(pc, ctl.FeedbackLinearization(model, poles=POLES), refs, observer=observer))
+
+
+def test_compensated_hold_asks_zero_flow_of_the_ideal_edge(lapped):
+    """At the hold the law's ideal edge sits at x = u_V (zero demanded flow); the inverse puts the real
+    spool where the two covered edges' leakage balances, the same spool position as the plain valve's hold."""
+    comp, op, x, _ = lapped
+    assert op.u[comp.inputs.index(T.SERVO_INPUT)] == pytest.approx(U_50, rel=1e-6)
+    plain = hn.compile(T.transmission(u_V=U_50))
+    op_plain = T.operating_point(plain, P_K, Q_SEC, u_V=U_50)
+    assert float(op["servo.y"]) == pytest.approx(op_plain.u[plain.inputs.index(T.SERVO_INPUT)], rel=1e-4)
+    assert float(op["servo_valve.q_PA"]) == pytest.approx(float(op["servo_valve.q_AT"]), rel=1e-6)
+    assert abs(float(op["servo.y"])) < U_50
+    with pytest.raises(ParameterError, match="leakage"):
+        T.transmission(servo="compensated", leakage=False)
+
+
+def test_overlap_compensation_gives_decoupled_offset_free_steps_with_50um(lapped):
+    """50 um overlap, compensated: steps reach 100 +- 0.5 % with < 12 % cross-coupling (measured 6.3 % and
+    8.9 %), a demand step leaves < 1e-4 error, and the servo mismatch estimate stays ~0 (the inverse is
+    exact). The uncompensated valve with the same law hunts in its dead band: > 0.1 % steady error."""
+    _, _, x, model = lapped
+    y0, steps = [P_K, Q_SEC], [1e5, 2e-5]
+    for i in range(2):
+        refs = [Step(offset=y0[k], height=steps[k] if k == i else 0.0, t0=0.01) for k in range(2)]
+        res = hn.simulate(_lapped_loop("compensated", x, model, refs,
+                                       DisturbanceObserver(model, channels=CH4, bandwidth=1000.0)), 0.15)
+        y = [res[T.CLUTCH_PRESSURE], res[T.SECONDARY_FLOW]]
+        assert y[i][-1] - y0[i] == pytest.approx(steps[i], rel=5e-3)
+        assert np.max(np.abs(y[1 - i] - y0[1 - i])) / steps[1 - i] < 0.12
+    err = {}
+    for servo in ("compensated", "valve"):
+        obs = DisturbanceObserver(model, channels=CH4, bandwidth=1000.0)
+        res = hn.simulate(_lapped_loop(servo, x, model, [Constant(k=P_K), Constant(k=Q_SEC)], obs), 0.3,
+                          params={"demand.w_set": W0 + 3e-5})
+        err[servo] = max(abs(res[T.CLUTCH_PRESSURE][-1] - P_K) / P_K, abs(res[T.SECONDARY_FLOW][-1] - Q_SEC) / Q_SEC)
+        if servo == "compensated":
+            assert abs(res["observer.x_hat_servo_bias_w"][-1]) < 1e-9
+    assert err["compensated"] < 1e-4
+    assert err["valve"] > 1e-3
+
+
+def test_compensated_steps_stay_decoupled_with_a_20_percent_larger_consumer(lapped):
+    """Consumer orifice +20 % (line only 3.3 bar above the clutch), DOB with the flow sensor, steps from the
+    settled state: both reach their step within 0.5 %, the cross-coupling stays below 25 % of the other
+    output's step (measured 6.6 % into q_sec, 18.6 % into p_K)."""
+    _, _, x, model = lapped
+    y0, steps, t0 = [P_K, Q_SEC], [1e5, 2e-5], 0.3
+    for i in range(2):
+        refs = [Step(offset=y0[k], height=steps[k] if k == i else 0.0, t0=t0) for k in range(2)]
+        res = hn.simulate(_lapped_loop("compensated", x, model, refs,
+                                       DisturbanceObserver(model, channels=CH4, bandwidth=1000.0)), 0.45,
+                          n_points=901, params={"secondary.A": 1.2 * T.TRANSMISSION_DEFAULTS["A_sec"][0]})
+        y = [res[T.CLUTCH_PRESSURE], res[T.SECONDARY_FLOW]]
+        before = [float(np.interp(t0 - 1e-3, res.t, yk)) for yk in y]
+        assert before[0] == pytest.approx(P_K, rel=1e-4) and before[1] == pytest.approx(Q_SEC, rel=1e-4)
+        assert y[i][-1] - before[i] == pytest.approx(steps[i], rel=5e-3)
+        after = res.t >= t0
+        assert np.max(np.abs(y[1 - i][after] - before[1 - i])) / steps[1 - i] < 0.25
+
+
+def test_decoupling_matrix_turns_singular_in_the_servo_dead_band(lapped):
+    """Full valve, 50 um overlap, spool extended: a_qV = -(dq_sec/dp_1)*(E/V_10)*gamma*pi*D*sqrt(p_1 - p_S)
+    past the supply edge (closed form); inside the overlap 0 (ideal edges) or the leakage slope
+    (< 1e-2 of it), and on the vent side (x_V < -u_V) no line flow at all: refused, naming the dead band."""
+    from hydronet.circuits.transmission_deadband import check_decoupling, servo_gain_sweep
+    _, _, x, _ = lapped
+    p_1, p_S = x[T.LINE_PRESSURE], x["chamber.port.p"]
+    dq = GAMMA * T.TRANSMISSION_DEFAULTS["A_sec"][0] / (2 * math.sqrt(p_1 - 1e5))
+    E = 1.65e9 + 9.558 * p_1
+    a_open = -dq * E / T.TRANSMISSION_DEFAULTS["V_10"][0] * GAMMA * math.pi * T.TRANSMISSION_DEFAULTS["D_V"][0] \
+        * math.sqrt(p_1 - p_S)
+    for leakage in (True, False):
+        ps = hn.compile(T.with_start(T.transmission(u_V=U_50, leakage=leakage), x))
+        m = ctl.affine(ps, [T.SERVO_INPUT, T.SOLENOID_INPUT], [T.CLUTCH_PRESSURE, T.SECONDARY_FLOW],
+                       extend=[T.SERVO_INPUT], params={T.SERVO_INPUT: 2 * U_50})
+        A = servo_gain_sweep(m, [2 * U_50, 0.0, -2 * U_50])
+        assert A[0, 1, 0] == pytest.approx(a_open, rel=1e-2)
+        assert np.all(A[:, 0, 1] > 0)                               # the PCV column never vanishes
+        assert np.all(np.abs(A[1:, 1, 0]) < 1e-2 * abs(a_open))
+        if not leakage:
+            assert np.all(A[1:, 1, 0] == 0.0)
+        assert check_decoupling(m)[1, 0] == pytest.approx(a_open, rel=1e-2)
+        k = m.states.index("servo.x.ext")
+        for xv, what in [(0.0, "dead band"), (-2 * U_50, "tank edge")]:
+            xx = m.x0.copy()
+            xx[k] = xv
+            with pytest.raises(ModelError, match=f"singular.*{what}"):
+                check_decoupling(m, xx)
+
+
+def test_overlap_inverse_makes_the_real_valve_pass_the_ideal_edge_flow():
+    """OverlapInverse in front of the full valve (50 um overlap, leakage): q_PA - q_AT of the real valve equals
+    the ideal edge's gamma_F*pi*D*(x - u)*root(p_P - p_A) for demands of either sign, zero demand (x = u)
+    holds the spool inside the overlap, and a small negative demand sends it past the tank edge."""
+    from hydronet.circuits.transmission_overlap import OverlapInverse
+    from hydronet.components import Orifice, PressureSource, SpoolValve3Way, Tank, Volume
+    c = hn.Circuit("inverse")
+    sup = c.add("sup", PressureSource(p=20e5))
+    tank = c.add("tank", Tank(p=1e5))
+    vol = c.add("vol", Volume(V=1e-5, p0=12e5))
+    drain = c.add("drain", Orifice(A=1e-6))
+    sv = c.add("sv", SpoolValve3Way(position="signal", geometry="rectangular", leakage=True, D=6e-3, u_PA=U_50,
+                                    u_AT=U_50, dr=2e-6, dp_t=1e3))
+    inv = c.add("inv", OverlapInverse(u=U_50, D=6e-3, dr=2e-6, dp_t=1e3))
+    c.connect(sup.port, sv.P, inv.P)
+    c.connect(vol.port, sv.A, inv.A, drain.a)
+    c.connect(tank.port, sv.T, inv.T, drain.b)
+    c.connect(inv.y, sv.x)
+    system = hn.compile(c)
+    assert system.algebraics == ["inv.y"]
+    spool = {}
+    for xv in (-5e-5, 0.0, 4e-5, U_50, 6e-5, 1e-4):
+        res = hn.simulate(system, 2e-5, n_points=3, inputs={"inv.x": xv})
+        dp = 20e5 - res["vol.port.p"][-1]
+        q_ideal = GAMMA * math.pi * 6e-3 * (xv - U_50) * dp / (dp ** 2 + 1e6) ** 0.25
+        q_valve = res["sv.q_PA"][-1] - res["sv.q_AT"][-1]
+        assert q_valve == pytest.approx(q_ideal, rel=1e-6, abs=1e-13)
+        spool[xv] = res["inv.y"][-1]
+    assert abs(spool[U_50]) < U_50                   # zero demand: inside the overlap (leakage balance)
+    assert spool[4e-5] < -U_50 < spool[U_50]         # a small vent demand crosses the dead band
+    assert spool[1e-4] == pytest.approx(1e-4, rel=1e-2)   # open supply edge: y ~ x (same law, cone aside)
+    with pytest.raises(ParameterError, match="leakage"):
+        OverlapInverse(leakage=False)

@@ -21,6 +21,14 @@ Structure (pressures absolute; forces use gauge pressures against the tank)::
   u_V)*sqrt(p_1 - p_S)``, affine in ``x_V``, continued through the overlap) from which the control
   law is derived, with an extra :class:`LoadDemand` ``servo_bias`` on the chamber: the part of the
   real valve's flow the affine edge misses (dead band, leakage, vent edge), estimated as a load.
+  ``servo="compensated"``: the full valve (``servo_valve``) behind the overlap compensation
+  :class:`~hydronet.circuits.transmission_overlap.OverlapInverse` (``servo``), which inverts
+  the real edge laws for the flow the law asks of its ideal edge (chapter 8's ``EdgeSelector``
+  with one law): the plant that runs with chapter 8's 50 um overlap (``u_V=5e-5``). Measured
+  with 50 um (``examples/transmission_control.py``, DOB with the flow sensor): steps reach
+  100.0 % with 6.3 % / 8.9 % cross-coupling, a demand step leaves < 1e-4 % error; the plain
+  valve with 50 um: 96 % / 111 % of the steps, 17 % / 22 % cross-coupling, +0.3 % / +0.8 %
+  steady error and ~0.1 % hunting.
 * Pressure control valve [R, ch. 3]: :class:`~hydronet.components.PressureControlValve` with the
   ``PCV_DEFAULTS`` of ``pressure_control_valve`` (triangular notches, 0.5 mm overlap, leakage),
   supply from the line, its output straight into the clutch chamber (no feed orifice: the clutch
@@ -30,7 +38,14 @@ Structure (pressures absolute; forces use gauge pressures against the tank)::
   open at a held pressure (a spool holding inside its overlap leaves the pressure loop only
   the leakage flow gain).
 * Secondary consumer [R]: an orifice ``secondary`` (area ``A_sec``) from the line to tank; its
-  flow ``q_sec = gamma_F*A_sec*sqrt(p_1 - p_T)`` (``secondary.a.q``) is output 2.
+  flow ``q_sec = gamma_F*A_sec*sqrt(p_1 - p_T)`` (``secondary.a.q``) is output 2, measured by a
+  flow sensor (a tap on ``secondary.a.q``). The design model with ``consumer="estimated"``
+  makes the area a state (``secondary.area``,
+  :mod:`hydronet.circuits.transmission_consumer`) that the observers estimate from that sensor:
+  with the nominal orifice law instead the law infers ``q_sec`` from the line pressure and a
+  +-20 % area leaves a +-20 % flow error (measured -19.99 % / +20.00 %); with the area
+  estimated the steady q_sec error is below 0.02 % and the p_K error below 0.08 % (DOB and PI
+  observer after 0.3 s, ``tests/test_control_disturbance.py``).
 * Unknown loads [R]: :class:`LoadDemand` ``demand`` (an extra draw from the line: other
   consumers, line leakage) and ``clutch_leak`` (extra clutch leakage), each a slowly varying state
   ``w' = (w_set - w)/tau`` whose set value a disturbance step changes; the control design treats
@@ -48,11 +63,17 @@ matrix
 
 ``a_KF = dp_K''/dF_M ~ dQ_PA/dx`` (PCV flow gain), ``a_qV = dq_sec''/dx_V' ~ dQ_V/dx_V`` (servo flow
 gain); without the extension it is ``(2, 1)`` with ``A = [[a_KV, a_KF], [a_qV, 0]]``, same
-determinant. ``A`` is singular where a valve sits in its dead band (overlap) without flow gain:
-the PCV spool covered (a clutch with no flow demand) or the servo spool inside its overlap; with
-ideal edges (``leakage=False``) the gain there is exactly zero and the decoupling is refused, with
-the leakage model only the small leakage gain is left (see ``tests/test_circuits_transmission.py``
-and ``examples/transmission_control.py`` for the values).
+determinant. The PCV column ``a_KF = (A_F/m_V)*E/V_K`` never vanishes (the feedback piston's
+displacement reaches ``p_K''`` open or covered). ``A`` is singular where the servo valve has no
+flow gain *from the line*: inside its overlap (ideal edges: ``a_qV = 0``, refused; leakage
+model: the laminar gap's slope, ~1e-3 of the open gain) and on the whole vent side
+``x_V < -u_V`` (the tank edge draws nothing from the line). Measured with 50 um
+(:mod:`hydronet.circuits.transmission_deadband`, p_K = 11 bar, q_sec = 21 l/min):
+``a_qV`` = -63.2 past the supply edge (closed form ``-(dq_sec/dp_1)*(E/V_10)*gamma_F*pi*D*
+sqrt(p_1 - p_S)`` = -63.22), -0.044 at the centre, -0.011 at ``-u_V``, -0.005 at ``-2*u_V``
+(leakage) and exactly 0 there with ideal edges; 0 also at ``x_V = u_V`` exactly (the truncated
+cone's slope vanishes at the closing point). ``check_decoupling`` refuses such points, naming
+the dead band; the compensated plant keeps the law on the ideal edge's constant gain.
 """
 from __future__ import annotations
 
@@ -65,13 +86,17 @@ from ..errors import ParameterError
 from .clutch_actuation import CLUTCH_DEFAULTS
 from .pressure_control_valve import PCV_DEFAULTS
 from .registry import register
+from .transmission_consumer import AREA_STATE as SECONDARY_AREA
+from .transmission_consumer import EstimatedOrifice
+from .transmission_overlap import OverlapInverse
 from .vane_pump import _values
 from .vane_pump_servo import (VANE_PUMP_SERVO_DEFAULTS, ActiveEdge, add_servo_pump, design_equilibrium,
                               ring_position_for_flow)
 
 __all__ = ["transmission", "TRANSMISSION_DEFAULTS", "LoadDemand", "with_start", "operating_point", "SERVO_INPUT",
            "SOLENOID_INPUT",
-           "CLUTCH_PRESSURE", "SECONDARY_FLOW", "LINE_PRESSURE", "DEMAND", "CLUTCH_LEAK", "SERVO_BIAS", "SERVO_MODELS"]
+           "CLUTCH_PRESSURE", "SECONDARY_FLOW", "LINE_PRESSURE", "DEMAND", "CLUTCH_LEAK", "SERVO_BIAS", "SERVO_MODELS",
+           "CONSUMER_MODELS", "SECONDARY_AREA"]
 
 #: paths of the inputs, outputs, the line pressure and the disturbance states
 SERVO_INPUT = "servo.x"
@@ -82,7 +107,8 @@ LINE_PRESSURE = "line.port.p"
 DEMAND = "demand.w"
 SERVO_BIAS = "servo_bias.w"
 CLUTCH_LEAK = "clutch_leak.w"
-SERVO_MODELS = ("valve", "ideal")
+SERVO_MODELS = ("valve", "ideal", "compensated")
+CONSUMER_MODELS = ("orifice", "estimated")
 
 _PUMP_KEYS = ("n", "b", "R", "z", "e_max", "delta", "alpha", "C_leak", "m_PS", "d_PS", "k_S", "F_S0", "V_10", "p_T",
               "eta", "A_S1", "A_S2", "V_S0", "d_act", "D_V", "dr_V", "dp_t")
@@ -91,7 +117,8 @@ _PUMP_KEYS = ("n", "b", "R", "z", "e_max", "delta", "alpha", "C_leak", "m_PS", "
 TRANSMISSION_DEFAULTS: dict[str, tuple[float, str, str]] = {
     **{k: VANE_PUMP_SERVO_DEFAULTS[k] for k in _PUMP_KEYS},
     "u_V": (5e-6, "m", "servo valve overlap: a nearly critically lapped servo valve (chapter 8 uses 50 um; with it "
-                       "the dead band makes the flow loop hunt, see the module docstring) [R]"),
+                       "the plain valve's dead band makes the flow loop hunt, servo='compensated' runs with it, see "
+                       "the module docstring) [R]"),
     "q_start": (3.6e-4, "m^3/s", "pump flow of the start point (22 l/min) [R]"),
     "A_sec": (8.7e-6, "m^2", "secondary (lubrication/cooling) orifice: 21 l/min at 20 bar [R]"),
     "m_V": (PCV_DEFAULTS["m"][0], "kg", "PCV spool mass, chapter 3 [R]"),
@@ -155,12 +182,22 @@ def _add_pump(c: Circuit, tank: Any, v: dict[str, float], servo: str, leakage: b
     names, without its load orifice) with the servo valve of ``servo`` and the start point; returns the
     line volume."""
     ring, line, chamber = add_servo_pump(c, tank, v)
-    if servo == "valve":
-        sv = c.add("servo", SpoolValve3Way(position="signal", geometry="rectangular", leakage=leakage, D=v["D_V"],
-                                           u_PA=v["u_V"], u_AT=v["u_V"], dr=v["dr_V"], dp_t=v["dp_t"]))
+    if servo in ("valve", "compensated"):
+        name = "servo" if servo == "valve" else "servo_valve"
+        sv = c.add(name, SpoolValve3Way(position="signal", geometry="rectangular", leakage=leakage, D=v["D_V"],
+                                        u_PA=v["u_V"], u_AT=v["u_V"], dr=v["dr_V"], dp_t=v["dp_t"]))
         c.connect(line.port, sv.P)
         c.connect(chamber.port, sv.A)
         c.connect(tank.port, sv.T)
+        if servo == "compensated":
+            # the law's input servo.x is the ideal edge's position (overlap as offset); the inverse of
+            # the real edge laws sets the real spool (chapter 8's EdgeSelector, one law)
+            inv = c.add("servo", OverlapInverse(leakage=leakage, u=v["u_V"], D=v["D_V"], dr=v["dr_V"],
+                                                dp_t=v["dp_t"]))
+            c.connect(line.port, inv.P)
+            c.connect(chamber.port, inv.A)
+            c.connect(tank.port, inv.T)
+            c.connect(inv.y, sv.x)
     else:
         sv = c.add("servo", ActiveEdge(direction=1, D=v["D_V"], u=v["u_V"], dp_t=v["dp_t"]))
         c.connect(line.port, sv.a)
@@ -182,7 +219,8 @@ def _add_pump(c: Circuit, tank: Any, v: dict[str, float], servo: str, leakage: b
 
 @register("transmission", "servo vane pump, line, pressure control valve and clutch, secondary consumer: the MIMO "
                           "plant of chapter 9 (inputs servo.x, valve.F_M; outputs clutch.p_K, secondary.a.q)")
-def transmission(servo: str = "valve", leakage: bool = True, **overrides: float) -> Circuit:
+def transmission(servo: str = "valve", leakage: bool = True, consumer: str = "orifice",
+                 **overrides: float) -> Circuit:
     """The transmission hydraulic of thesis chapter 9 (reference section 9 [R]; module docstring).
 
     Default scenario: the inputs are left unconnected (system inputs ``servo.x`` [m] and
@@ -194,13 +232,24 @@ def transmission(servo: str = "valve", leakage: bool = True, **overrides: float)
 
     Parameters
     ----------
-    servo : {"valve", "ideal"}
+    servo : {"valve", "ideal", "compensated"}
         "valve" (default): the full three-way servo valve (simulation plant). "ideal": the affine
         design edge (:class:`~hydronet.circuits.vane_pump_servo.ActiveEdge`) for the control law;
         ``demand.tau`` and ``clutch_leak.tau`` should then be made large (constant loads).
+        "compensated": the full valve (component ``servo_valve``) driven by the overlap
+        compensation :class:`~hydronet.circuits.transmission_overlap.OverlapInverse` (component
+        ``servo``, input ``servo.x`` = the ideal edge's position): the plant for a law designed
+        on the ideal edge with the chapter-8 overlap of 50 um (``u_V=5e-5``); needs ``leakage=True``.
     leakage : bool
         The thesis leakage model on the edges of the PCV and of the full servo valve (default
         True); False: ideal edges, no flow at all inside the overlaps (their dead bands).
+    consumer : {"orifice", "estimated"}
+        "orifice" (default, the plant): the secondary consumer is an
+        :class:`~hydronet.components.Orifice` of area ``A_sec`` (parameter ``secondary.A``).
+        "estimated" (design models): an
+        :class:`~hydronet.circuits.transmission_consumer.EstimatedOrifice` whose area is the
+        state ``secondary.area`` (constant, ``secondary.tau`` = 1e6 s), started at ``A_sec``: the
+        observers estimate the real area from a flow sensor on the consumer.
     **overrides : float
         Any key of ``TRANSMISSION_DEFAULTS`` (SI units).
 
@@ -208,15 +257,19 @@ def transmission(servo: str = "valve", leakage: bool = True, **overrides: float)
     -------
     Circuit
         Components ``tank``, pump (``ring``, ``housing``, ``actuator_damper``, ``line``,
-        ``line_force``, ``chamber``, ``vent``, ``servo``), ``secondary``, ``demand``, ``valve``,
-        ``clutch``, ``clutch_leak``.
+        ``line_force``, ``chamber``, ``vent``, ``servo``; ``servo_valve`` with
+        ``servo="compensated"``; ``servo_bias`` with ``servo="ideal"``), ``secondary``,
+        ``demand``, ``valve``, ``clutch``, ``clutch_leak``.
 
     Raises
     ------
     ParameterError
-        An unknown setting or servo model.
+        An unknown setting, servo model or consumer model.
     """
     v = _values("transmission", TRANSMISSION_DEFAULTS, overrides)
+    if consumer not in CONSUMER_MODELS:
+        raise ParameterError(f"transmission: consumer must be one of {', '.join(map(repr, CONSUMER_MODELS))}, "
+                             f"got {consumer!r}")
     if not isinstance(leakage, bool):
         raise ParameterError(f"transmission: leakage must be True or False, got {leakage!r}")
     if servo not in SERVO_MODELS:
@@ -225,7 +278,11 @@ def transmission(servo: str = "valve", leakage: bool = True, **overrides: float)
     c = Circuit("transmission", fluid=Fluid(eta=v["eta"]), description=__doc__)
     tank = c.add("tank", Tank(p=v["p_T"]))
     line = _add_pump(c, tank, v, servo, leakage)
-    sec = c.add("secondary", Orifice(A=v["A_sec"]))
+    if consumer == "orifice":
+        sec = c.add("secondary", Orifice(A=v["A_sec"]))
+    else:
+        sec = c.add("secondary", EstimatedOrifice(A=v["A_sec"], tau=1e6))
+        sec.set_start("area", v["A_sec"])
     demand = c.add("demand", LoadDemand(w_set=v["w_line"], tau=v["tau_w"]))
     valve = c.add("valve", PressureControlValve(
         geometry="triangular", leakage=leakage, m=v["m_V"], d=v["d_V"], c=v["c_V"], F0=v["F0_V"], A_F=v["A_F"],
@@ -263,6 +320,9 @@ def with_start(circuit: Circuit, values: dict[str, float]) -> Circuit:
             raise ParameterError(f"with_start: '{path}' names no component of {circuit.name} "
                                  f"(components: {', '.join(circuit.components)})")
         comp.set_start(local, float(value))
+        if path == CLUTCH_PRESSURE:
+            # the factory starts the clutch pressure under both of its names (one state)
+            comp.set_start("port.p", float(value))
     return circuit
 
 
@@ -274,7 +334,9 @@ def operating_point(system: Any, p_K: float, q_sec: float, *, params: dict[str, 
     Levenberg-Marquardt (``scipy.optimize.least_squares``, scaled by the nominal values) on ``f(x, u) = 0``,
     ``h(x) = (p_K, q_sec)`` with the inputs free, from a guess built of closed forms (the line
     pressure of the orifice law, the ring position of the pump flow, the spool positions just past
-    the PCV overlap and inside the servo overlap); polished by ``hydronet.steady_state``.
+    the PCV overlap and inside the servo overlap); polished by ``hydronet.steady_state``. Tear
+    variables (``servo.y``, the real spool of ``servo="compensated"``) are unknowns of the same
+    solve, with their loop residuals as equations.
 
     Parameters
     ----------
@@ -341,26 +403,41 @@ def operating_point(system: Any, p_K: float, q_sec: float, *, params: dict[str, 
     su = np.array([1e-5, 10.0])
     p = system.param_vector(params)
     rows = [system.output_index(CLUTCH_PRESSURE), system.output_index(SECONDARY_FLOW)]
-    z = system.z_guess(params) if system.nz else []
+    # tear variables (the overlap inverse's spool position of servo="compensated") are unknowns too,
+    # with their loop residuals as equations
+    nz, nx = system.nz, len(states)
+    z_g = np.asarray(system.z_guess(params), dtype=float).ravel() if nz else np.zeros(0)
+    if nz and hasattr(system, "z_nominal"):
+        sz = np.maximum(np.abs(np.asarray(system.z_nominal, dtype=float)), 1e-12)
+    else:
+        sz = np.maximum(np.abs(z_g), 1e-6)
+    if "servo.y" in system.algebraics:      # the overlap inverse's real spool: held near the centre
+        z_g[system.algebraics.index("servo.y")] = 0.0
 
     def full_u(u: np.ndarray) -> np.ndarray:
         out = np.zeros(len(system.inputs))
         out[i_u] = u
         return out
 
+    def split(w: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        return w[:nx] * sx, w[nx + nz:] * su, w[nx:nx + nz] * sz
+
     def residual(w: np.ndarray) -> np.ndarray:
-        x, u = w[:len(states)] * sx, w[len(states):] * su
+        x, u, z = split(w)
         f = np.asarray(system.f_ode(0.0, x, z, p, full_u(u)), dtype=float).ravel() / sx
         y = np.asarray(system.f_out(0.0, x, z, p, full_u(u)), dtype=float).ravel()[rows]
-        return np.concatenate([f * 1e-3, [(y[0] - p_K) / 1e5, (y[1] - q_sec) / 1e-5]])
+        parts = [f * 1e-3, [(y[0] - p_K) / 1e5, (y[1] - q_sec) / 1e-5]]
+        if nz:
+            parts.append(np.asarray(system.g_alg(0.0, x, z, p, full_u(u)), dtype=float).ravel() / 1e-6)
+        return np.concatenate(parts)
 
-    w0 = np.concatenate([x_g / sx, u_g / su])
+    w0 = np.concatenate([x_g / sx, z_g / sz, u_g / su])
     sol = scipy.optimize.least_squares(residual, w0, method="lm", xtol=1e-14, ftol=1e-14, gtol=1e-14,
                                        max_nfev=20000)
     w, msg = sol.x, sol.message
     if np.max(np.abs(residual(w))) > 1e-6:
         raise InitializationError(f"operating_point: no inputs hold p_K = {p_K!r} Pa and q_sec = {q_sec!r} m^3/s "
                                   f"({msg.strip()}); choose a point inside what the pump and the valve can reach")
-    x, u = w[:len(states)] * sx, w[len(states):] * su
+    x, u, _ = split(w)
     inputs = {SERVO_INPUT: float(u[0]), SOLENOID_INPUT: float(u[1])}
     return steady_state(system, params=params, inputs=inputs, guess=x)
