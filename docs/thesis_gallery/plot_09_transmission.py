@@ -14,6 +14,18 @@ unknown loads for offset-free tracking. ``tests/test_circuits_transmission.py`` 
 operating points against the orifice and leakage laws, the ``valve.F_M`` entry of the decoupling
 matrix against its closed form, decoupled step responses and the steady error after a demand step;
 ``examples/transmission_control.py`` makes the figures.
+
+Measured there (steady errors at 0.3 s as (p_K, q_sec)): after a step in secondary demand -33.2 % /
+-2.0 % without an observer, -0.002 % / -0.003 % with the disturbance observer. A consumer orifice
+20 % larger or smaller than the law's model leaves the secondary flow off by 20 % as long as the law
+infers it from the nominal orifice law; with the secondary flow measured and the orifice area
+estimated as a slowly varying state, the error is below 0.02 % (q_sec) and 0.08 % (p_K) with either
+observer. With the chapter-8 servo overlap of 50 um the plain valve hunts in its dead band (96 % /
+111 % of the steps reached, 0.1 % hunting); ``servo="compensated"`` inverts the real edge laws
+(the overlap as an offset) and reaches 100.0 % with 6.3 % / 8.9 % cross-coupling. The decoupling
+matrix is singular wherever the servo valve draws nothing from the line: inside its overlap and on
+the whole vent side (``hydronet.circuits.transmission_deadband.check_decoupling`` refuses such a
+point and says which).
 """
 import numpy as np
 
