@@ -9,6 +9,8 @@ import hydronet as hn
 from hydronet.components import FlowSource, LaminarResistance, Tank, Volume
 from hydronet.errors import HydronetError, ModelError, ParameterError, UnknownPathError
 from hydronet.estimation import Estimate, ExtendedKalmanFilter, UnscentedKalmanFilter, fit_parameters
+from hydronet.estimation.iterated import IteratedExtendedKalmanFilter
+from hydronet.estimation.multistart import fit_multistart
 
 E0 = 1.65e9          # bulk modulus [Pa]; Kp = 0 makes the two-volume circuit linear
 G_TRUE = 2e-12       # leak conductance [m^3/(s Pa)]
@@ -63,7 +65,7 @@ def _textbook_kf(t, y, sig, x0, P0, qc):
     return np.array(xs), np.array(ps)
 
 
-@pytest.mark.parametrize("cls", [ExtendedKalmanFilter, UnscentedKalmanFilter])
+@pytest.mark.parametrize("cls", [ExtendedKalmanFilter, IteratedExtendedKalmanFilter, UnscentedKalmanFilter])
 def test_linear_system_equals_textbook_kalman_filter(linear, cls):
     t = np.concatenate([np.linspace(0.0, 0.03, 31), [0.0325, 0.037, 0.05]])    # uneven sampling too
     rng = np.random.default_rng(3)
@@ -122,12 +124,15 @@ def test_leak_conductance_within_three_sigma(leak):
         assert lo < mean < hi
 
 
-@pytest.mark.parametrize("cls, rel", [(ExtendedKalmanFilter, 0.1), (UnscentedKalmanFilter, 0.3)])
+@pytest.mark.parametrize("cls, rel", [(ExtendedKalmanFilter, 0.1), (UnscentedKalmanFilter, 0.3),
+                                      (IteratedExtendedKalmanFilter, 0.3)])
 def test_nees_inside_band_over_repeated_draws(leak, cls, rel):
     """Run-averaged NEES of the conductance inside the 95 % band of chi2(runs)/runs.
 
     The EKF is consistent for a 10 % prior; at 30 % its first updates linearize too far from the
-    truth and it is overconfident (average NEES ~2.2 measured), which the UKF is not (~0.9)."""
+    truth and it is overconfident (average NEES 2.8 measured, inside the band at 10 % of the
+    samples), which neither the UKF (~0.9) nor the iterated EKF (0.91, 98 % inside: it
+    relinearizes each interval's prediction at the updated estimate) is."""
     system, t, clean = leak
     t, clean = t[::2], clean[::2]           # 500 Hz keeps the test short
     rng = np.random.default_rng(2026)
@@ -235,6 +240,14 @@ def test_bad_input_refused(leak):
         fit_parameters(system, t, {P: clean}, {"tank.p": 1e5}, bounds={"tank.p": (2e5, 3e5)})
     with pytest.raises(UnknownPathError, match="weights names 'vol.p'"):
         fit_parameters(system, t, {P: clean}, {"tank.p": 1e5}, weights={"vol.p": 1.0})
+    with pytest.raises(ParameterError, match="max_iterations must be an integer >= 1"):
+        IteratedExtendedKalmanFilter(system, [P], max_iterations=0, **ok)
+    with pytest.raises(ParameterError, match="threads must be an integer >= 1"):
+        UnscentedKalmanFilter(system, [P], threads=0, **ok)
+    with pytest.raises(ParameterError, match=r"spread must be in \(0, 1\)"):
+        fit_multistart(system, t, {P: clean}, {"tank.p": 1e5}, spread=1.5)
+    with pytest.raises(UnknownPathError, match="tank.pp"):
+        fit_multistart(system, t, {P: clean}, {"tank.pp": 1e5})
     # every refusal is a HydronetError
     with pytest.raises(HydronetError):
         f.run(t[:1], {P: clean[:1]})

@@ -77,6 +77,10 @@ class FitResult:
     message: str
     wall_time: float
     guesses: dict[str, float] = field(default_factory=dict)
+    #: (:func:`~hydronet.estimation.multistart.fit_multistart`) every start of the design with its
+    #: screened cost, and the cost reached from each start fitted in full; empty otherwise
+    starts: list = field(default_factory=list)
+    fits: list = field(default_factory=list)
 
     def table(self) -> str:
         """Text table: guess, estimate, standard error, then the correlation matrix."""

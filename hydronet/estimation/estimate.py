@@ -21,7 +21,7 @@ class Estimate:
     t : numpy.ndarray
         Sample times [s], shape (n,).
     method : str
-        "EKF" or "UKF".
+        "EKF", "IEKF" or "UKF".
     outputs, params : list of str
         Measured outputs and estimated parameters.
     innovations : dict of str -> numpy.ndarray

@@ -232,6 +232,15 @@ class ExtendedKalmanFilter(_KalmanFilter):
     with ``Phi`` the exact sensitivity matrix; update with ``H = dh/d[x; theta]`` (exact) in Joseph
     form ``P = (I - K H) P (I - K H)' + K R K'`` [Simon 2006, eqs. 13.47-13.49]. On a linear
     system this is exactly the discrete Kalman filter of the sampled system.
+
+    Limit (measured on :mod:`~hydronet.estimation.thesis_case`): a parameter that only acts past a
+    switching point -- the clutch's kiss point ``x_fill`` -- has an exactly zero sensitivity
+    until the model crosses it, so a guess on the wrong side gives the filter no information on it
+    and the innovation of the real switch goes into the other parameters (there: F_K0 200 -> 5585 N
+    from a kiss point guessed 30 % late; converges only within about ±2 %). Covariance
+    propagation over sub-steps changes nothing (``Phi`` is already the exact sensitivity over the
+    interval) and neither do Gauss-Newton iterations
+    (:class:`~hydronet.estimation.IteratedExtendedKalmanFilter`); use the UKF there.
     """
 
     method = "EKF"
@@ -284,13 +293,22 @@ class UnscentedKalmanFilter(_KalmanFilter):
     again after the prediction (the process noise is additive). Round-off that makes the updated
     covariance indefinite is projected away (negative eigenvalues set to 0) and counted in
     ``Estimate.repairs``.
+
+    ``batched`` (default True) integrates the distinct sigma points of a prediction in one call of
+    the integrator mapped over them (``casadi.Function.map`` on ``threads`` threads, default 2);
+    ``batched=False`` loops over them in Python. Both evaluate the same integrator function per
+    point, so they give the same estimates to rounding.
     """
 
     method = "UKF"
 
-    def __init__(self, *args: Any, alpha: float = 0.5, beta: float = 2.0, kappa: float = 0.0, **kwargs: Any) -> None:
+    def __init__(self, *args: Any, alpha: float = 0.5, beta: float = 2.0, kappa: float = 0.0,
+                 batched: bool = True, threads: int = 2, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
         n = self.model.n
+        if int(threads) != threads or threads < 1:
+            raise ParameterError(f"UnscentedKalmanFilter: threads must be an integer >= 1, got {threads!r}")
+        self.batched, self.threads = bool(batched), int(threads)
         if not 0 < alpha <= 1:
             raise ParameterError(f"UnscentedKalmanFilter: alpha must be in (0, 1], got {alpha!r}")
         if not n + kappa > 0:
@@ -337,10 +355,19 @@ class UnscentedKalmanFilter(_KalmanFilter):
         m = self.model
         pts, distinct = self._sigma_points(z, P)
 
-        def step(zi):
-            xs, _ = m.advance(zi[:m.nx], zi[m.nx:], self.p_base, u, ta, tb, breaks, jacobian=False)
-            return np.concatenate([xs, zi[m.nx:]])
-        Zp = self._transform(pts, distinct, step)
+        if self.batched:
+            # the distinct sigma points in one CasADi call (Function.map over threads)
+            Zp = pts.copy()
+            sel = pts[distinct]
+            Zp[distinct, :m.nx] = m.advance_many(sel[:, :m.nx], sel[:, m.nx:], self.p_base, u, ta, tb, breaks,
+                                                 threads=self.threads)
+            others = np.setdiff1d(np.arange(len(pts)), distinct)
+            Zp[others] = Zp[0]                           # points equal to the mean share its image
+        else:
+            def step(zi):
+                xs, _ = m.advance(zi[:m.nx], zi[m.nx:], self.p_base, u, ta, tb, breaks, jacobian=False)
+                return np.concatenate([xs, zi[m.nx:]])
+            Zp = self._transform(pts, distinct, step)
         zm, Pp = self._moments(Zp)
         return zm, 0.5 * (Pp + Pp.T)
 

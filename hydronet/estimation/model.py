@@ -199,6 +199,54 @@ class StepModel:
             x = x_new
         return x, J
 
+    # -- many start points at once (the UKF's sigma points) -----------------------------------
+    def _build_batch(self, count: int, threads: int):
+        """``count`` copies of the one-interval integrator, evaluated by ``Function.map`` on
+        ``threads`` threads (one integrator memory per thread, so each copy computes exactly what
+        the single-point function computes)."""
+        step = self._steps()[0].f
+        xs = ca.MX.sym("XS", self.nx, count)
+        th = ca.MX.sym("TH", self.nth, count)
+        pb = ca.MX.sym("p", len(self.system.parameters))
+        u = ca.MX.sym("u", len(self.system.inputs))
+        ta, L = ca.MX.sym("ta"), ca.MX.sym("L")
+        many = step.map(count, "thread", threads) if threads > 1 else step.map(count)
+        xf = many(xs, th, ca.repmat(pb, 1, count), ca.repmat(u, 1, count), ca.repmat(ta, 1, count),
+                  ca.repmat(L, 1, count))
+        return FastCall(ca.Function("estimation_step_batch", [xs, th, pb, u, ta, L], [xf]))
+
+    def advance_many(self, XS: np.ndarray, TH: np.ndarray, p_base: np.ndarray, u: np.ndarray, ta: float,
+                     tb: float, breaks: Sequence[float] = (), threads: int = 2) -> np.ndarray:
+        """Scaled states at ``tb`` of the start points ``XS`` (shape ``(N, nx)``) with the parameter
+        coordinates ``TH`` (``(N, nth)``): :meth:`advance` of every row in one CasADi call.
+
+        Equal to calling :meth:`advance` (``jacobian=False``) row by row (the same integrator
+        function; only the loop moves from Python into CasADi's map, run on ``threads``
+        threads). If the batch fails, the rows are integrated one by one so that the error names
+        the failing point.
+        """
+        XS = np.asarray(XS, dtype=float)
+        TH = np.asarray(TH, dtype=float).reshape(len(XS), self.nth)
+        N = len(XS)
+        fc = self.system.cache.get(("estimation_step_batch", N, int(threads)) + self._key,
+                                   lambda: self._build_batch(N, int(threads)), per_thread=True)
+        cuts = [ta] + [b for b in breaks if ta < b < tb] + [tb]
+        X = XS.T.copy()                                   # (nx, N): column i is point i
+        th = TH.ravel()                                   # = (nth, N) column-major
+        for a, b in zip(cuts[:-1], cuts[1:]):
+            try:
+                out = fc(X.ravel(order="F"), th, p_base, u, a, b - a)
+            except RuntimeError:
+                out = None
+            X_new = None if out is None else out[0].reshape(N, self.nx).T.copy()
+            if X_new is None or not np.all(np.isfinite(X_new)):
+                # one by one: the failing point raises its own SolverError with its parameters
+                for i in range(N):
+                    X[:, i] = self.advance(X[:, i], TH[i], p_base, u, a, b, (), jacobian=False)[0]
+                continue
+            X = X_new
+        return X.T.copy()
+
     # -- a whole record with the inputs constant (batch fits) ---------------------------------
     def trajectory(self, xs0: np.ndarray, th: np.ndarray, p_base: np.ndarray, u: np.ndarray, t: np.ndarray,
                    breaks: Sequence[float] = ()) -> tuple[np.ndarray, np.ndarray]:
