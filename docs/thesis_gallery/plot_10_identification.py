@@ -11,7 +11,13 @@ through a laminar leak gives back its conductance from a noisy pressure record.
 ``tests/test_estimation.py`` checks the filters against the textbook Kalman filter on a linear
 circuit, the 3-sigma bounds and NEES bands over repeated noise draws;
 ``examples/identify_clutch.py`` runs the thesis case (clutch and pressure control valve: preload,
-kiss point, leakage, bulk modulus) with EKF, UKF and the batch fit side by side.
+kiss point, leakage, bulk modulus) with EKF, UKF and the batch fit side by side. Measured there
+(pressure at 500 Hz with 0.05 bar noise, F_K0, x_fill, G_leak, E0 from ±30 %): the UKF ends with
+every parameter within 0.6 sigma (NEES 0.64, inside its band); the EKF diverges (F_K0 +550 sigma)
+because the kiss point's sensitivity is exactly zero until contact; the batch fit from the raw
+guesses stops in a wrong minimum (F_K0 +104 sigma), ``fit_multistart`` and a fit started from the
+UKF estimate land within 0.6 sigma. A piston travel sensor brings the kiss-point / discharge
+coefficient correlation from 0.97 down to 0.52.
 """
 import numpy as np
 
