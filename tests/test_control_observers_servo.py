@@ -1,8 +1,10 @@
 """Observer on the thesis plant (vane pump servo with the flow-control loop, thesis chapter 8).
 
 The ring position alone observes the two pressures only weakly (scaled observability condition ~49;
-the high-gain injection with chi = 600 is ~1e14 Pa/(s m)) and no single-output observer has run
-through from a 20 % wrong start. Measuring the line pressure as well and placing a constant gain in
+the high-gain injection with chi = 600 is ~1e14 Pa/(s m)); with chi = 600, below the 1.36e4 rad/s
+oil column, the high-gain observer does not run through from a 20 % wrong start, with chi = 2e4 it
+does (its pressure error then decays at the zero dynamics' rate; see the module docstring of
+``vane_pump_servo_loop``). Measuring the line pressure as well and placing a constant gain in
 scaled states (hydronet.control.observers_multi.PlacedGainObserver, ``observer="two_output"``)
 converges: the plant's own oil-column pair is kept as observer poles and the two slow modes (-2 and
 -337 1/s) are moved to -5000 1/s, faster than the column's decay, so that the estimate has settled
@@ -17,7 +19,7 @@ import pytest
 import hydronet as hn
 from hydronet.circuits.vane_pump_servo import (CHAMBER_PRESSURE, LINE_PRESSURE, RING_POSITION, delivered_flow,
                                                design_equilibrium, ring_position_for_flow)
-from hydronet.circuits.vane_pump_servo_loop import (flow_reference, two_output_observer_model,
+from hydronet.circuits.vane_pump_servo_loop import (design_model, flow_reference, two_output_observer_model,
                                                     vane_pump_servo_loop)
 from hydronet.control.observers_multi import placed_observer_gain
 
@@ -87,4 +89,52 @@ def test_law_on_the_estimate_tracks_a_flow_step(in_loop):
     assert flow[-1] == pytest.approx(Q1, rel=5e-3)
     assert flow[(t > T_STEP + 0.03)].min() > 0.97 * Q1
     # the chamber stays pressurized (the failure of slower observers: it drops to tank)
+    assert np.all(np.asarray(res[CHAMBER_PRESSURE]) > 2e5)
+
+
+def test_estimate_error_decays_at_the_designed_rate_beside_the_loop(beside):
+    """Beside the loop (the law on the true states) the observer's error is linear for small
+    errors, ``e' = (A - L C) e``: its envelope decays with the slowest placed real part, -2476 1/s
+    (the oil-column pair); the two slow modes were placed at -5000 1/s."""
+    t = np.asarray(beside.t)
+    errors = relative_errors(beside)
+    total = np.sqrt(sum(err ** 2 for err in errors.values()))
+    window = (t >= 3e-4) & (t <= 2.5e-3)          # past the start, above the model-error floor ~1e-5
+    rate = np.polyfit(t[window], np.log(total[window]), 1)[0]
+    assert rate == pytest.approx(min(p.real for p in POLES if p.imag != 0), rel=0.3)
+    assert total[t >= 5e-3].max() < 1e-3 * total[0]
+
+
+@pytest.fixture(scope="module")
+def high_gain_in_loop():
+    """The single-output high-gain observer (ring position measured) with chi = 2e4 1/s, above the
+    13.6e3 rad/s of the oil column, the law running on its estimate, the ring held."""
+    loop = vane_pump_servo_loop("flc", observer="high_gain", chi=2e4, observer_error=0.2)
+    return hn.simulate(hn.compile(loop), t_end=0.04, n_points=401)
+
+
+def test_high_gain_observer_above_the_oil_column_converges_in_the_loop(high_gain_in_loop):
+    """chi = 600 (below the column) does not finish 0.08 s within 90 s of CPU; with chi above the
+    column the injection dominates the model's nonlinearity (measured: pressure errors 0.2 ->
+    3e-3 at 10 ms -> 9e-5 at 20 ms)."""
+    res = high_gain_in_loop
+    t = np.asarray(res.t)
+    errors = relative_errors(res)
+    for path in (CHAMBER_PRESSURE, LINE_PRESSURE):
+        assert errors[path][0] > 0.15                                   # started ~20 % off
+    for path, err in errors.items():
+        assert err[t >= 0.01].max() < 1e-2, path
+        assert err[t >= 0.02].max() < 1e-3, path
+    # the pressure error decays at the rate of the zero dynamics (the line volume discharging,
+    # the one state the ring position reaches only through the line), not at chi times a base pole
+    # (measured -410 .. -363 1/s in the loop, -354 .. -343 beside; the zero dynamics -337 1/s)
+    m = design_model("drop")
+    eq = design_equilibrium(ring_position_for_flow(Q0))
+    zd = m.zero_dynamics(np.array([eq[s] for s in m.states]))
+    window = (t >= 0.005) & (t <= 0.02)
+    rate = np.polyfit(t[window], np.log(errors[CHAMBER_PRESSURE][window]), 1)[0]
+    assert rate == pytest.approx(zd.eigenvalues[0].real, rel=0.3)
+    # the law on the estimate holds the flow (the wrong start kicks the ring first)
+    flow = np.array([delivered_flow(a, b) for a, b in zip(res[RING_POSITION], res[LINE_PRESSURE])])
+    assert flow[-1] == pytest.approx(Q0, rel=1e-2)
     assert np.all(np.asarray(res[CHAMBER_PRESSURE]) > 2e5)

@@ -18,17 +18,81 @@ asked of its ideal edge: the loop cancels the
 2.2 kHz oil column of the chamber, and a few per cent of error in the edge's flow gain is a
 velocity feedback of that order times ``omega_h^2`` (~1e7 1/s^2), far beyond the placed gains.
 
+Measurement noise (``noise=``, :class:`MultiSine` 20..200 Hz; measured, tests/test_control_noise.py).
+The laws differentiate nothing, but the placed triple pole at -300 1/s pulls the plant's damped
+2.2 kHz oil-column pair (-2832 +- 13609j 1/s at 24 l/min) down by a factor ~45. The law does that by
+cancelling the column: its linear gains (on the drop edge's design model at the hold) put a chamber
+pressure error into the commanded jerk with ``((d_PS + d_act)/m_PS - k_2)*A_S1/m_PS`` = 29.2
+(m/s^3)/Pa (the cancelled damper; the ``omega_h^2`` ~ 1.6e8 1/s^2 of the column multiplies the
+*velocity*, the ring position enters with 1.7e9 1/s^3 through the pump's delivery into the stiff
+line volume). Through ``1/(s + 300)^3`` that is a ring error of 0.43 um RMS per Pa RMS (pressure),
+25 um per um (position): 1 kPa is ~0.4 mm, the chamber vents to tank and the integrator stops.
+Feedforward linearization feeds back ``d u_FL/dx`` on the desired trajectory: the same linear
+gains, so it is no less sensitive to small noise. A control
+engineer's remedy is to place the poles the plant has: :func:`column_poles` keeps the oil column
+and moves only the free integrator (the ring position integrates the valve flow) to -300 1/s; the
+law becomes a near pure ring-position feedback (-1.95 m of spool per m of ring at 24 l/min) and
+pressure noise reaches the ring 2e4 times weaker. Running the law on the two-output observer's
+estimate filters further. Flow steps 24 -> 36 -> 18 l/min (hold 10 ms, steps of 1 ms at 10 and 60
+ms, 0.11 s), RMS of ``n*(V_g(x) - V_g(x_ref))`` [l/min] / RMS ring error [um] ("fails": the
+integrator stopped at that time [ms]; pressure noise on both pressures without observer, on the
+line pressure, the only one measured, with ``observer="two_output"``, start error 0; reproduced
+by ``python examples/flow_control_noise.py``)::
+
+    law, poles          observer     x 1 um        x 5 um        p 1 kPa       p 10 kPa
+    flc (-300)^3        none         0.456/32.9    2.28/164      fails 6.9     fails 1.3
+    flc (-300)^3        two_output   0.068/4.9     0.311/22.5    0.051/3.7     0.450/32.5
+    feedforward (-300)^3 none        >60 s CPU     fails 99      >60 s CPU     >60 s CPU
+    feedforward (-300)^3 two_output  fails 93      2.88/208      fails 110     fails 28
+    flc column          none         0.0107/0.77   0.054/3.87    0.0037/0.27   0.050/3.61
+    flc column          two_output   0.0106/0.77   0.053/3.84    0.0006/0.04   0.0059/0.43
+    feedforward column  none         0.0107/0.77   0.054/3.88    0.0036/0.26   0.033/2.41
+    feedforward column  two_output   0.0106/0.77   0.053/3.85    0.0006/0.04   0.0058/0.42
+
+(without noise: < 1e-4 l/min with column poles, 0.024 l/min / 1.7 um for flc (-300)^3; feedforward
+(-300)^3 does not finish this scenario even without noise, >60 s CPU, it stalls after the step
+down: its rows say nothing about noise.) The exact
+linearization of the loop on the estimate predicts 0.645 um RMS ring error per um of position noise
+and 1.6e-11 m per Pa of line-pressure noise (at the hold): the simulated holds (5 um, 10 kPa) give
+1.20 and 1.21 times that (tests/test_control_noise.py). With column poles the law's reference filter must be given
+(``filter_pole=-300``), else it defaults to the column's -2832 1/s.
+
 Observers (``observer="high_gain"`` / ``"tracking"`` / ``"luenberger"``) measure the ring position
-only and estimate the four states on the two-edge ideal model ``vane_pump_servo(edge="ideal")``
+only (or the state named by ``measured=``) and estimate the four states on the two-edge ideal
+model ``vane_pump_servo(edge="ideal")``
 (one input per edge; :class:`EdgeSplit` turns each law's command into its edge opening).
 
-Status of the single-output observers: with the pole choice below (oil column kept, slow modes
-at -5000 1/s) the extended Luenberger observer from the ring position alone also runs through
-from 20 % off in the loop (chamber-pressure error 1.6e5 -> 1.8e4 Pa at 5 ms -> 19 Pa at 80 ms,
-measured once, not in a test); with four poles at -600 1/s it does not finish 0.08 s within
-90 s of CPU. The high-gain observer (``chi`` = 600) injects ~1e14 Pa/(s m): the observability map
-from the ring position is nearly singular in the ``p_1``/``p_S`` direction; it and the tracking
-observer (four poles at -600 1/s) do not finish 0.08 s within 90 s of CPU either (measured).
+Status of the single-output observers (measured, the law at (-300)^3; "beside": the observer
+runs beside the law, ``observer_in_loop=False``). With the pole choice below (oil column kept, slow modes at -5000 1/s) the extended
+Luenberger observer from the ring position alone also runs through from 20 % off in the loop
+(chamber-pressure error 1.6e5 -> 1.8e4 Pa at 5 ms -> 19 Pa at 80 ms, measured once, not in a
+test); with four poles at -600 1/s it does not finish 0.08 s within 90 s of CPU.
+High-gain observer, ring position measured: the observability map's pressure columns are nearly
+parallel (scaled condition 48; the 2x2 pressure block of rows 3-4 has a determinant 2.4 % of its
+terms), so ``Q^-1`` makes the injection ~1e14 Pa/(s m) along the ``p_1``/``p_S`` direction. Its
+linearized error poles at the hold are harmless (chi = 600: the column pair and -1383 +- 867j 1/s),
+and the ODE's stiffness is not the obstacle either (the loop's Jacobian has an observer eigenvalue
+-5e5 1/s at chi = 600, growing ~chi^4, and chi = 2e4 runs). What fails is chi *below* the oil
+column (1.36e4 rad/s): the injection does not dominate the model's nonlinearity (``L_f^4 h`` has
+``omega_h^2``-sized slopes), the gain varies fast with the estimate and the implicit solver's
+Newton iteration fails at nearly every step (beside, from the exact start: chi = 600 needs 4111
+steps and 5315 Jacobian setups for 2 ms; chi = 500: 391 steps, 700: 105, 100 / 3000 / 2e4: ~48;
+from 20 % off chi = 3000 stalls at 11 ms beside and at 2.1 ms in the loop). With ``chi`` = 2e4,
+above the column, it converges from 20 % off beside and in the loop (pressure errors 0.2 -> 3e-3 at
+10 ms -> 9e-5 at 20 ms -> ~1e-5, the floor of the ideal model's missing leakage; 0.08 s in 2.5 /
+3.4 s; tests/test_control_observers_servo.py); in the loop chi = 1e4 runs too (8487 steps for
+0.04 s), chi = 5e4 in 677 steps. Whatever chi (1e4 .. 2e4), the pressure error decays at
+-343 .. -410 1/s, the rate of the zero dynamics (-337 1/s: the line volume discharging), not at
+chi times a base pole: the ``p_1``/``p_S`` direction is reached only through the line.
+``measured=`` picks another measurement: from the
+chamber pressure the map is better conditioned (scaled condition 31) and the gains are of the order
+of chi (chi = 600: 2.4e3 1/s on ``p_S``, 3.6e3 on ``p_1``) and it runs from the exact start (68
+steps for 2 ms), but from 20 % off (the ring position then starts 0.35 mm off) chi = 600 stalls at
+0.09 ms. The velocity alone does not observe the position (scaled condition 3e4).
+Tracking observer: the time-varying Ackermann gain needs four nested Jacobians of the model along
+``F`` (with the tear variable of the ideal valve differentiated implicitly): compiling the loop
+takes 33-38 s, and 2 ms from the exact start did not finish in a further 60 s of CPU (ring
+position, poles -600 or -3000 1/s): the cost is the expression, not the ODE. Not usable here.
 ``observer_in_loop=False`` runs an observer beside the law.
 
 ``observer="two_output"`` measures the line pressure as well and uses
@@ -46,7 +110,10 @@ stalled the tracking with the law on the estimate).
 
 ``valve_dynamics=True`` runs the law designed *without* valve dynamics on the plant *with* them:
 the spool command becomes the solenoid force ``k_V*x_V`` (the centring spring's static force),
-the 151 Hz spool is unmodelled dynamics of the loop.
+the 151 Hz spool is unmodelled dynamics of the loop. With the (-300)^3 poles it fails (the flow
+never reaches 90 % of the 24 -> 36 l/min step; the law cancels the 2.2 kHz column through a
+151 Hz spool); with :func:`column_poles` it tracks steps and ramps in both directions with rise
+times 11-13 ms and steady errors below 1e-4 l/min (examples/flow_control.py, measured).
 """
 from __future__ import annotations
 
@@ -67,7 +134,8 @@ from .vane_pump_servo import (CHAMBER_PRESSURE, LINE_PRESSURE, RING_POSITION, SP
 from .vane_pump import _values
 
 __all__ = ["vane_pump_servo_loop", "EdgeSelector", "EdgeSplit", "MultiSine", "design_model", "observer_model",
-           "CONTROLLERS", "OBSERVERS", "STATES", "flow_reference"]
+           "CONTROLLERS", "OBSERVERS", "STATES", "flow_reference", "column_poles",
+           "two_output_observer_model"]
 
 CONTROLLERS = ("flc", "feedforward", "adaptive")
 OBSERVERS = ("none", "high_gain", "tracking", "luenberger", "two_output")
@@ -254,10 +322,64 @@ def two_output_observer_model(**overrides: float) -> Any:
     return _two_output_model(_key(overrides))
 
 
-def observer_model(**overrides: float) -> Any:
-    """The two-edge ideal model (inputs ``servo_drop.x``, ``servo_rise.x``, output the ring
-    position) the observers run on (cached per setting)."""
-    return _observer_model(_key(overrides))
+@functools.lru_cache(maxsize=8)
+def _measured_model(measured: str, key: tuple) -> Any:
+    from ..control import affine
+    return affine(_observer_model(key).system, ["servo_drop.x", "servo_rise.x"], [measured])
+
+
+def observer_model(measured: str = RING_POSITION, **overrides: float) -> Any:
+    """The two-edge ideal model (inputs ``servo_drop.x``, ``servo_rise.x``, output the measured
+    state ``measured``, default the ring position) the single-output observers run on (cached per
+    setting)."""
+    if measured not in STATES:
+        raise ParameterError(f"observer_model: the measurement must be one of the states {', '.join(STATES)}, "
+                             f"got {measured!r}")
+    if measured == RING_POSITION:
+        return _observer_model(_key(overrides))
+    return _measured_model(measured, _key(overrides))
+
+
+def column_poles(q: float | None = None, *, slow: float = -300.0,
+                 **overrides: float) -> tuple[complex, complex, complex]:
+    """Error poles for the laws that keep the actuator's oil column where the plant has it [R].
+
+    The placed poles of a relative-degree-3 law are the poles of the ring's chain ``x, v, a``; the
+    plant's own chain (the drop edge's design model at the hold of flow ``q``, valve flow zero) has a
+    free integrator (the ring position integrates the valve flow) and the damped 2.2 kHz oil-column
+    pair. Placing all three at -300 1/s moves that pair down by a factor ~45, which the law can do
+    only by cancelling the column's stiffness ``omega_h^2`` and the damper's ``d/m`` with pressure and
+    velocity feedback: a measurement error of the chamber pressure then reaches the jerk with
+    ``(d/m - k_2)*A_S1/m`` ~ 29 (m/s^3)/Pa (module docstring). Returning ``(slow, column pair)``
+    moves only the integrator to ``slow``: the law is then almost a pure ring-position feedback
+    (spool gain ~ -1.95 m/m at 24 l/min; its pressure gains are 15 times smaller than the (-300)^3
+    law's, and as the column is left as it is, pressure noise reaches the ring 2e4 times weaker).
+
+    Parameters
+    ----------
+    q : float, optional
+        Flow setting of the hold [m^3/s] (default ``q_start``).
+    slow : float
+        The pole that replaces the integrator [1/s], real, < 0, default -300.
+    **overrides : float
+        Settings of ``vane_pump_servo``.
+
+    Returns
+    -------
+    (complex, complex, complex)
+        ``slow`` and the oil-column pair [1/s].
+    """
+    if not (np.isfinite(slow) and slow < 0):
+        raise ParameterError(f"column_poles: slow must be a finite negative pole [1/s], got {slow!r}")
+    v = _values("column_poles", VANE_PUMP_SERVO_DEFAULTS, overrides)
+    m = design_model("drop", **overrides)
+    eq = design_equilibrium(ring_position_for_flow(v["q_start"] if q is None else q, **v), **v)
+    x = np.array([eq[s] for s in m.states])
+    xs, us = ca.SX.sym("x", m.nx), ca.SX.sym("u")
+    jac = ca.Function("column_a", [xs, us], [ca.jacobian(m.f(xs, m.p_default) + m.g(xs, m.p_default) * us, xs)])
+    ev = np.linalg.eigvals(np.asarray(jac(x, v["u_V"]), dtype=float))     # spool at the overlap: no flow
+    pair = ev[np.argmax(np.abs(ev.imag))]
+    return (complex(slow), complex(pair.real, abs(pair.imag)), complex(pair.real, -abs(pair.imag)))
 
 
 def flow_reference(times: Sequence[float], flows: Sequence[float], **overrides: float) -> Table:
@@ -277,6 +399,7 @@ def vane_pump_servo_loop(controller: str = "flc", observer: str = "none", *, val
                          observer_error: float = 0.2, observer_in_loop: bool = True, gamma: float = 1e5,
                          theta0: float | None = None,
                          noise: dict[str, float] | None = None, noise_band: tuple[float, float] = (20.0, 200.0),
+                         filter_pole: float | None = None, measured: str = RING_POSITION,
                          **overrides: float) -> Circuit:
     """Closed loop of the servo-valve vane pump: plant, separate drop and rise laws, edge selector,
     reference and optional observer (see the module docstring).
@@ -289,9 +412,11 @@ def vane_pump_servo_loop(controller: str = "flc", observer: str = "none", *, val
         (:class:`~hydronet.control.AdaptiveFeedbackLinearization`) estimating the ring damping
         ``d_PS`` (plant parameter ``ring.d``); each as a drop and a rise law.
     observer : {"none", "high_gain", "tracking", "luenberger", "two_output"}
-        Full state feedback from ideal taps ("none"), or the ring position measured and the state
-        estimated by :class:`~hydronet.control.HighGainObserver` (gain ``chi``) or
-        :class:`~hydronet.control.TrackingObserver` (``observer_poles``).
+        Full state feedback from ideal taps ("none"), or the ring position (or ``measured``)
+        measured and the state estimated by :class:`~hydronet.control.HighGainObserver` (gain
+        ``chi``; it needs ``chi`` above the 1.36e4 rad/s oil column, e.g. 2e4: module docstring),
+        :class:`~hydronet.control.TrackingObserver` (``observer_poles``) or
+        :class:`~hydronet.control.ExtendedLuenberger` (``observer_poles``, ``"luenberger"``).
         ``"two_output"``: :class:`~hydronet.control.observers_multi.PlacedGainObserver` measuring the
         ring position and the line pressure (``observer_poles``, four distinct values; see the module
         docstring for a choice that converges).
@@ -302,7 +427,8 @@ def vane_pump_servo_loop(controller: str = "flc", observer: str = "none", *, val
     poles : sequence of complex
         Poles of the tracking error (three) [1/s], default -300 (triple).
     chi : float
-        High-gain factor [1/s], default 600.
+        High-gain factor [1/s], default 600 (kept for compatibility: below the oil column it does
+        not run through from a wrong start; 1e4 .. 5e4 do, measured).
     observer_poles : sequence of complex
         Tracking observer poles (four) [1/s], default -600 (four-fold).
     observer_error : float
@@ -321,6 +447,14 @@ def vane_pump_servo_loop(controller: str = "flc", observer: str = "none", *, val
         :class:`MultiSine` signals between the taps and the law (or the observer).
     noise_band : (float, float)
         Frequency band of the noise [Hz], default 20 .. 200 (below the 2.2 kHz oil-column mode).
+    filter_pole : float, optional
+        Pole of the laws' third-order reference filters [1/s] (real, < 0); default the laws' own
+        default (the most negative real part of ``poles``). With :func:`column_poles` give it
+        explicitly (e.g. -300), or a flow step becomes a 2 kHz-filtered jump.
+    measured : str
+        The measurement of the single-output observers (``"high_gain"``, ``"tracking"``,
+        ``"luenberger"``): one of :data:`STATES`, default the ring position. The chamber pressure
+        observes all four states with gains of the order of ``chi`` (module docstring).
     **overrides : float
         Settings of ``vane_pump_servo`` (the plant; the laws' models use the same values, except
         that a plant parameter may be changed after compiling for mismatch studies).
@@ -348,25 +482,28 @@ def vane_pump_servo_loop(controller: str = "flc", observer: str = "none", *, val
     for edge in ("drop", "rise"):
         model = design_model(edge, **overrides)
         if controller == "flc":
-            law = ctl.FeedbackLinearization(model, poles=list(poles))
+            law = ctl.FeedbackLinearization(model, poles=list(poles), filter_poles=filter_pole)
         elif controller == "feedforward":
-            law = ctl.FeedforwardLinearization(model, poles=list(poles))
+            law = ctl.FeedforwardLinearization(model, poles=list(poles), filter_poles=filter_pole)
         else:
             law = ctl.AdaptiveFeedbackLinearization(model, parameter="ring.d", gamma=gamma, poles=list(poles),
-                                                    theta0=theta0)
+                                                    theta0=theta0, filter_poles=filter_pole)
         laws[edge] = law
     model = laws["drop"].model
 
     # taps on the plant states (ideal measurements)
     noise = dict(noise or {})
-    observed = [RING_POSITION, LINE_PRESSURE] if observer == "two_output" else [RING_POSITION]
-    measured = list(STATES) if observer == "none" or not observer_in_loop else observed
+    if measured not in STATES:
+        raise ParameterError(f"vane_pump_servo_loop: measured must be one of the states {', '.join(STATES)}, "
+                             f"got {measured!r}")
+    observed = [RING_POSITION, LINE_PRESSURE] if observer == "two_output" else [measured]
+    tapped_paths = list(STATES) if observer == "none" or not observer_in_loop else observed
     for path in noise:
-        if path not in measured:
+        if path not in tapped_paths:
             raise ParameterError(f"vane_pump_servo_loop: noise on '{path}', which is not measured "
-                                 f"(measured: {', '.join(measured)})")
+                                 f"(measured: {', '.join(tapped_paths)})")
     requests: dict[str, list[str]] = {}
-    for path in measured:
+    for path in tapped_paths:
         owner, local = path.split(".", 1)
         requests.setdefault(owner, []).append(local)
     replace, remap, taps = {}, {}, {}
@@ -415,10 +552,14 @@ def vane_pump_servo_loop(controller: str = "flc", observer: str = "none", *, val
         for path in STATES:
             feed(path, signals[path])
     if observer != "none":
-        om = observer_model(**overrides) if observer != "two_output" else two_output_observer_model(**overrides)
+        om = (two_output_observer_model(**overrides) if observer == "two_output"
+              else observer_model(measured, **overrides))
         x0 = np.array([x_start[s] for s in om.states]) * (1.0 + observer_error)
         x0[om.states.index("ring.v")] = observer_error * 0.01
-        x0[om.states.index(RING_POSITION)] = x_start[RING_POSITION]     # starts at its measurement
+        # the single measurement starts at its value (two_output: the ring position only, the line
+        # pressure starts off as well, which tests the injection of both measurements)
+        for path in ([RING_POSITION] if observer == "two_output" else observed):
+            x0[om.states.index(path)] = x_start[path]
         if observer == "high_gain":
             obs = ctl.HighGainObserver(om, chi=chi, x0=x0)
         elif observer == "tracking":

@@ -16,6 +16,15 @@ placed poles, twice: once for the internal copy, once for the deviation ``x - x_
 nonlinear plant the tracking error linearized along the trajectory has the placed poles. Noise on
 the measured state passes only the linear gain ``d u_FL/dx`` evaluated on the trajectory, never a
 nonlinear term.
+
+That linear gain is the feedback-linearizing law's own: to first order in the noise both laws put
+the same input into the plant, so feedforward linearization is *not* less sensitive to small
+measurement noise; it removes only the noise's second-order effects (through the curvature of
+``u_FL``) and the dependence of the gain on the noisy state. Where a law is noise sensitive its
+poles are the cause: measured on the servo-valve vane pump (``hydronet.circuits.vane_pump_servo_loop``,
+tests/test_control_noise.py), poles at (-300)^3 1/s make both laws fail under 1 kPa pressure
+noise (the oil column is cancelled), poles that keep the plant's oil column make both track with
+~0.3 um RMS ring error.
 """
 from __future__ import annotations
 
