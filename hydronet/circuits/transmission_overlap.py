@@ -28,7 +28,7 @@ from __future__ import annotations
 import math
 from typing import Any, Iterable
 
-from ..components import edge_laws
+from .vane_pump_servo import servo_chamber_flow
 from ..core import Component, Eq, HydraulicPort, Parameter, RealInput, RealOutput, reg_root
 from ..errors import ParameterError
 
@@ -94,8 +94,6 @@ class OverlapInverse(Component):
         fl = self.fluid
         p_1, p_S, p_T = self.P.p, self.A.p, self.T.p
         q_dem = fl.gamma() * math.pi * self.D * (self.x - self.u) * reg_root(p_1 - p_S, self.dp_t)
-        law = dict(d=self.D, u=self.u, gamma_F=fl.gamma(), leakage=True, dr=self.dr, eta=fl.viscosity(),
-                   dp_t=self.dp_t)
-        q_ps = edge_laws.rectangular_flow(self.y, p_1, p_S, direction=1, **law)
-        q_st = edge_laws.rectangular_flow(self.y, p_S, p_T, direction=-1, **law)
-        return [Eq(q_ps - q_st, q_dem), Eq(self.P.q, 0), Eq(self.A.q, 0), Eq(self.T.q, 0)]
+        q_real = servo_chamber_flow(self.y, p_1, p_S, p_T, D=self.D, u=self.u, gamma_F=fl.gamma(), dr=self.dr,
+                                    eta=fl.viscosity(), dp_t=self.dp_t)
+        return [Eq(q_real, q_dem), Eq(self.P.q, 0), Eq(self.A.q, 0), Eq(self.T.q, 0)]

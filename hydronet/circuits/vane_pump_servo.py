@@ -67,12 +67,13 @@ from ..circuit import Circuit
 from ..components import (ConstantForce, Damper, Fixed, Fluid, Force, Orifice, PistonVolume, PressureForce,
                           SpoolBody, SpoolValve3Way, Tank, VaneCamRing, Volume)
 from ..components.base import HydraulicTwoPort
-from ..core import Eq, Parameter, RealInput, Variable, reg_root
+from ..components import edge_laws
+from ..core import Component, Eq, Parameter, RealInput, Variable, reg_root
 from ..errors import ParameterError
 from .registry import register
 from .vane_pump import VANE_PUMP_SYSTEM_DEFAULTS, _values, displacement
 
-__all__ = ["vane_pump_servo", "add_servo_pump", "ServoPumpParts", "VANE_PUMP_SERVO_DEFAULTS", "ServoCamRing", "ActiveEdge", "delivered_flow",
+__all__ = ["servo_chamber_flow", "ServoEdgeLaws", "vane_pump_servo", "add_servo_pump", "ServoPumpParts", "VANE_PUMP_SERVO_DEFAULTS", "ServoCamRing", "ActiveEdge", "delivered_flow",
            "ring_position_for_flow", "hold_point", "hydraulic_frequency", "column_damping_ratio", "design_equilibrium",
            "EDGES", "SPOOL_INPUT", "SOLENOID_INPUT", "RING_POSITION", "LINE_PRESSURE", "CHAMBER_PRESSURE"]
 
@@ -348,6 +349,66 @@ class ActiveEdge(HydraulicTwoPort):
     def flow_equation(self) -> Eq:
         opening = self.direction * self.x - self.u
         return Eq(self.flow(), self.fluid.gamma() * math.pi * self.D * opening * reg_root(self.dp(), self.dp_t))
+
+
+def servo_chamber_flow(x: Any, p_1: Any, p_S: Any, p_T: Any, *, D: Any, u: Any, gamma_F: Any, dr: Any, eta: Any,
+                       dp_t: Any) -> Any:
+    """Net flow into the actuation chamber through the real three-way servo valve [m^3/s]: the drop
+    edge P -> S minus the rise edge S -> T, both with the thesis' rectangular edge law and leakage
+    (truncated cone open, laminar gap and orifice covered; reference 2.2, 2.7 [R]).
+
+    Parameters
+    ----------
+    x : float or casadi.SX
+        Spool position [m] (+ opens P -> S past ``u``, - opens S -> T past ``-u``).
+    p_1, p_S, p_T : float or casadi.SX
+        Line, chamber and tank pressure [Pa].
+    D, u, gamma_F, dr, eta, dp_t : float or casadi.SX
+        Spool diameter [m], overlap [m], orifice coefficient [sqrt(m^3/kg)], radial clearance [m],
+        viscosity [Pa s], transition pressure of the regularized root [Pa].
+    """
+    law = dict(d=D, u=u, gamma_F=gamma_F, leakage=True, dr=dr, eta=eta, dp_t=dp_t)
+    return (edge_laws.rectangular_flow(x, p_1, p_S, direction=1, **law)
+            - edge_laws.rectangular_flow(x, p_S, p_T, direction=-1, **law))
+
+
+class ServoEdgeLaws(Component):
+    """Base of the signal blocks that evaluate the real servo valve's edge laws
+    (:func:`servo_chamber_flow`) at pressures they are fed: the valve geometry and fluid values as
+    parameters (chapter 8's :class:`~hydronet.circuits.vane_pump_servo_loop.EdgeSelector`, the
+    r = 5 loop's :class:`~hydronet.circuits.vane_pump_servo_valve.EquivalentOpening`).
+
+    Parameters
+    ----------
+    u : float
+        Overlap of both edges [m], >= 0, default 5e-5.
+    D : float
+        Spool diameter [m], > 0, default 6e-3.
+    dr : float
+        Radial clearance [m], > 0, default 2e-6.
+    gamma_F : float
+        Orifice coefficient [sqrt(m^3/kg)], > 0, default 0.029104.
+    eta : float
+        Viscosity [Pa s], > 0, default 0.01.
+    p_T : float
+        Tank pressure [Pa], default 1e5.
+    dp_t : float
+        Transition pressure of the regularized root [Pa], > 0, default 1e3.
+    """
+
+    partial = True
+    u = Parameter(5e-5, "m", bounds=(0.0, None), description="overlap of the servo edges")
+    D = Parameter(6e-3, "m", positive=True, description="spool diameter")
+    dr = Parameter(2e-6, "m", positive=True, description="radial clearance of the spool")
+    gamma_F = Parameter(0.6 * math.sqrt(2.0 / 850.0), "sqrt(m^3/kg)", positive=True, description="orifice coefficient")
+    eta = Parameter(0.01, "Pa*s", positive=True, description="viscosity")
+    p_T = Parameter(1e5, "Pa", description="tank pressure")
+    dp_t = Parameter(1e3, "Pa", positive=True, description="transition pressure of the regularized root")
+
+    def chamber_flow(self, x: Any, p_1: Any, p_S: Any) -> Any:
+        """:func:`servo_chamber_flow` with this block's parameters [m^3/s]."""
+        return servo_chamber_flow(x, p_1, p_S, self.p_T, D=self.D, u=self.u, gamma_F=self.gamma_F, dr=self.dr,
+                                  eta=self.eta, dp_t=self.dp_t)
 
 
 # --------------------------------------------------------------------------------------------

@@ -126,10 +126,9 @@ import numpy as np
 
 from ..circuit import Circuit
 from ..components import Add, Gain, Step, Table
-from ..components import edge_laws
 from ..core import Component, Eq, Parameter, RealInput, RealOutput, positive_part, reg_root, time
 from ..errors import ParameterError
-from .vane_pump_servo import (CHAMBER_PRESSURE, LINE_PRESSURE, RING_POSITION, SPOOL_INPUT,
+from .vane_pump_servo import (CHAMBER_PRESSURE, ServoEdgeLaws, LINE_PRESSURE, RING_POSITION, SPOOL_INPUT,
                               VANE_PUMP_SERVO_DEFAULTS, design_equilibrium, ring_position_for_flow, vane_pump_servo)
 from .vane_pump import _values
 
@@ -143,7 +142,7 @@ OBSERVERS = ("none", "high_gain", "tracking", "luenberger", "two_output")
 STATES = (CHAMBER_PRESSURE, LINE_PRESSURE, RING_POSITION, "ring.v")
 
 
-class EdgeSelector(Component):
+class EdgeSelector(ServoEdgeLaws):
     """Spool command from the separate drop and rise laws: the spool position at which the real
     valve passes the flow the active law asked of its ideal edge (reference 2.1, 2.2, section 8 [R]).
 
@@ -174,20 +173,8 @@ class EdgeSelector(Component):
 
     Parameters
     ----------
-    u : float
-        Overlap of both edges [m], >= 0, default 5e-5.
-    D : float
-        Spool diameter [m], > 0, default 6e-3.
-    dr : float
-        Radial clearance [m], > 0, default 2e-6.
-    gamma_F : float
-        Orifice coefficient [sqrt(m^3/kg)], > 0, default 0.029104.
-    eta : float
-        Viscosity [Pa s], > 0, default 0.01.
-    p_T : float
-        Tank pressure [Pa], default 1e5.
-    dp_t : float
-        Transition pressure of the regularized root [Pa], > 0, default 1e3.
+    u, D, dr, gamma_F, eta, p_T, dp_t : float
+        The valve's overlap, geometry and fluid values (:class:`~hydronet.circuits.vane_pump_servo.ServoEdgeLaws`).
     """
 
     x_drop = RealInput("spool position demanded by the drop law [m]", unit="m", nominal=1e-4)
@@ -195,13 +182,6 @@ class EdgeSelector(Component):
     p_1 = RealInput("line pressure [Pa]", unit="Pa", nominal=1e6)
     p_S = RealInput("chamber pressure [Pa]", unit="Pa", nominal=1e6)
     y = RealOutput("spool position command [m]", unit="m", nominal=1e-4)
-    u = Parameter(5e-5, "m", bounds=(0.0, None), description="overlap of the servo edges")
-    D = Parameter(6e-3, "m", positive=True, description="spool diameter")
-    dr = Parameter(2e-6, "m", positive=True, description="radial clearance of the spool")
-    gamma_F = Parameter(0.6 * math.sqrt(2.0 / 850.0), "sqrt(m^3/kg)", positive=True, description="orifice coefficient")
-    eta = Parameter(0.01, "Pa*s", positive=True, description="viscosity")
-    p_T = Parameter(1e5, "Pa", description="tank pressure")
-    dp_t = Parameter(1e3, "Pa", positive=True, description="transition pressure of the regularized root")
 
     def equations(self) -> list[Eq]:
         b = math.pi * self.D
@@ -210,11 +190,7 @@ class EdgeSelector(Component):
         k_d = self.gamma_F * b * reg_root(self.p_1 - self.p_S, self.dp_t)
         k_r = self.gamma_F * b * reg_root(self.p_S - self.p_T, self.dp_t)
         q_dem = ca.if_else(s_d > 0, k_d * s_d, -k_r * s_r)
-        law = dict(d=self.D, u=self.u, gamma_F=self.gamma_F, leakage=True, dr=self.dr, eta=self.eta,
-                   dp_t=self.dp_t)
-        q_ps = edge_laws.rectangular_flow(self.y, self.p_1, self.p_S, direction=1, **law)
-        q_st = edge_laws.rectangular_flow(self.y, self.p_S, self.p_T, direction=-1, **law)
-        return [Eq(q_ps - q_st, q_dem)]
+        return [Eq(self.chamber_flow(self.y, self.p_1, self.p_S), q_dem)]
 
 
 class EdgeSplit(Component):
@@ -467,7 +443,7 @@ def vane_pump_servo_loop(controller: str = "flc", observer: str = "none", *, val
         dynamics), ``noise_<k>`` / ``noisy_<k>`` (with noise).
     """
     from .. import control as ctl
-    from ..control.taps import copy_circuit, tapped
+    from ..control.taps import tapped_copy
 
     if controller not in CONTROLLERS:
         raise ParameterError(f"vane_pump_servo_loop: controller must be one of {', '.join(map(repr, CONTROLLERS))}, "
@@ -502,18 +478,7 @@ def vane_pump_servo_loop(controller: str = "flc", observer: str = "none", *, val
         if path not in tapped_paths:
             raise ParameterError(f"vane_pump_servo_loop: noise on '{path}', which is not measured "
                                  f"(measured: {', '.join(tapped_paths)})")
-    requests: dict[str, list[str]] = {}
-    for path in tapped_paths:
-        owner, local = path.split(".", 1)
-        requests.setdefault(owner, []).append(local)
-    replace, remap, taps = {}, {}, {}
-    for owner, locals_ in requests.items():
-        new, ports, rm = tapped(plant.components[owner], locals_, owner)
-        replace[id(plant.components[owner])] = new
-        remap.update(rm)
-        for local, port in ports.items():
-            taps[f"{owner}.{local}"] = port
-    loop = copy_circuit(plant, replace, remap, name=f"vane_pump_servo_{controller}_{observer}")
+    loop, taps = tapped_copy(plant, tapped_paths, f"vane_pump_servo_{controller}_{observer}")
     signals = dict(taps)
     for k, (path, rms) in enumerate(noise.items()):
         src = loop.add(f"noise_{k}", MultiSine(sigma=rms, seed=k, f_lo=noise_band[0], f_hi=noise_band[1]))

@@ -200,7 +200,10 @@ class FeedbackLinearization(LinearizingLaw):
         from a smooth trajectory block such as :class:`~hydronet.control.SmoothStep`).
     filter_poles : float or sequence of float, optional
         Real negative pole ``a`` of each output's reference filter [1/s] (a tunable parameter,
-        ``filter_pole``); default the slowest placed pole's real part.
+        ``filter_pole``); default the real part of the fastest (most negative) placed pole of
+        that output, so the filter adds no slower mode than the loop's own. Pass it explicitly
+        where a placed pole is far faster than the tracking wanted (an oil-column pole kept as
+        placed, say).
     at : optional
         Point where the relative degree is taken (see ``AffineModel.relative_degree``).
 

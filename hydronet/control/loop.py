@@ -34,7 +34,7 @@ from ..core import Component
 from ..core.ports import Port
 from ..errors import ConnectionError_, ModelError, UnknownPathError
 from ..util import suggest
-from .taps import all_connections, copy_circuit, find_component, tapped
+from .taps import all_connections, copy_circuit, find_component, tap_components
 
 __all__ = ["closed_loop"]
 
@@ -210,16 +210,7 @@ def closed_loop(circuit: Circuit, law: Any, reference: Any, observer: Any = None
         tap_requests.setdefault(owner, [])
         if local not in tap_requests[owner]:
             tap_requests[owner].append(local)
-    replace: dict[int, Component] = {}
-    remap: dict[int, Port] = {}
-    taps: dict[str, Port] = {}
-    for owner, locals_ in tap_requests.items():
-        _, _, comp = find_component(circuit, owner)
-        new, ports, rm = tapped(comp, locals_, owner)
-        replace[id(comp)] = new
-        remap.update(rm)
-        for local, port in ports.items():
-            taps[f"{owner}.{local}"] = port
+    replace, remap, taps = tap_components(circuit, tap_requests)
     out = copy_circuit(circuit, replace, remap, drop, name=name or f"{circuit.name}_closed_loop")
     plant_ports = {k: remap.get(id(p), p) for k, p in plant_ports.items()}
 

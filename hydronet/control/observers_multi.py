@@ -81,7 +81,11 @@ def placed_observer_gain(model: Any, poles: Sequence[complex], at: Any = None,
     sy = np.maximum(np.abs(C * d[None, :]).max(axis=1), 1e-300)
     a_s = A * d[None, :] / d[:, None]
     c_s = C * d[None, :] / sy[:, None]
-    obsv = np.vstack([c_s @ np.linalg.matrix_power(a_s, k) for k in range(n)])
+    # each block C A^k normalized: with a stiff mode (the servo pump's 2.2 kHz oil column) the blocks
+    # grow by ~1e4 per power and the raw matrix's singular values span 16 decades although every
+    # state is seen (the rank test is scale-free per block; the gain does not use this matrix)
+    blocks = [c_s @ np.linalg.matrix_power(a_s, k) for k in range(n)]
+    obsv = np.vstack([b / max(np.linalg.norm(b), 1e-300) for b in blocks])
     sv = np.linalg.svd(obsv, compute_uv=False)
     if sv[-1] <= 1e-12 * sv[0]:
         raise ModelError(f"PlacedGainObserver: the states {model.states} are not observable from {model.outputs} "

@@ -117,6 +117,37 @@ def find_component(circuit: Circuit, path: str) -> tuple[Circuit, str, Component
     raise UnknownPathError(path)  # pragma: no cover
 
 
+def tap_components(circuit: Circuit, requests: dict[str, list[str]]
+                   ) -> tuple[dict[int, Component], dict[int, Port], dict[str, Port]]:
+    """Tapped copies of the components named in ``requests`` (component path -> local variables).
+
+    Returns ``(replace, remap, taps)`` for :func:`copy_circuit`: ``id(old) -> tapped copy``,
+    ``id(old port) -> new port`` and ``"owner.local" -> the RealOutput`` that carries the value.
+    """
+    replace: dict[int, Component] = {}
+    remap: dict[int, Port] = {}
+    taps: dict[str, Port] = {}
+    for owner, locals_ in requests.items():
+        _, _, comp = find_component(circuit, owner)
+        new, ports, rm = tapped(comp, locals_, owner)
+        replace[id(comp)] = new
+        remap.update(rm)
+        for local, port in ports.items():
+            taps[f"{owner}.{local}"] = port
+    return replace, remap, taps
+
+
+def tapped_copy(circuit: Circuit, paths: Iterable[str], name: str) -> tuple[Circuit, dict[str, Port]]:
+    """A copy of ``circuit`` named ``name`` with the top-level state ``paths`` (``"owner.local"``)
+    tapped: returns the copy and ``path -> RealOutput`` of each tap."""
+    requests: dict[str, list[str]] = {}
+    for path in paths:
+        owner, local = path.split(".", 1)
+        requests.setdefault(owner, []).append(local)
+    replace, remap, taps = tap_components(circuit, requests)
+    return copy_circuit(circuit, replace, remap, name=name), taps
+
+
 def copy_circuit(circuit: Circuit, replace: dict[int, Component], remap: dict[int, Port],
                  drop_ports: set[int] | None = None, name: str | None = None) -> Circuit:
     """Copy ``circuit`` (sub-circuits copied too) with the instances ``replace`` (``id(old) -> new``)
