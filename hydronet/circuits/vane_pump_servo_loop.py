@@ -113,7 +113,9 @@ the spool command becomes the solenoid force ``k_V*x_V`` (the centring spring's 
 the 151 Hz spool is unmodelled dynamics of the loop. With the (-300)^3 poles it fails (the flow
 never reaches 90 % of the 24 -> 36 l/min step; the law cancels the 2.2 kHz column through a
 151 Hz spool); with :func:`column_poles` it tracks steps and ramps in both directions with rise
-times 11-13 ms and steady errors below 1e-4 l/min (examples/flow_control.py, measured).
+times 11-13 ms and steady errors below 1e-4 l/min (examples/flow_control.py, measured), also
+on the two-output observer's estimate started 20 % off (estimate errors below 1e-3 of each
+state's range within 5 ms; tests/test_control_servo_valve_r3.py).
 """
 from __future__ import annotations
 
