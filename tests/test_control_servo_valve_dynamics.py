@@ -148,3 +148,48 @@ def test_observer_gain_places_the_poles_and_the_error_decays(observed):
         # the decay between 2 and 5 ms follows the slowest placed pole (Re -2476 1/s: a factor
         # exp(-7.4) = 6e-4; measured 2e-4 .. 3e-4 for the four slowest states)
         assert err[t >= 5e-3].max() < 2e-3 * max(err[t >= 2e-3].max(), 1e-12), path
+
+
+# --------------------------------------------------------------------------------------------
+# poles that leave the plant's own modes: the r = 5 law on the real valve
+
+
+def test_valve_column_poles_are_the_oil_column_and_the_spool():
+    """The two oscillatory pairs of the design model at the hold: the 2.2 kHz oil column and the
+    spool on its centring spring, omega = sqrt(k_V/m_V) (151 Hz), real part -d_V/(2 m_V) (the
+    spool body carries no flow forces)."""
+    from hydronet.circuits.vane_pump_servo_valve import valve_column_poles
+    poles = valve_column_poles(slow=-250.0)
+    assert poles[0] == -250.0 and len(poles) == 5
+    column, spool = poles[1], poles[3]
+    assert poles[2] == column.conjugate() and poles[4] == spool.conjugate()
+    assert column.imag / (2 * np.pi) == pytest.approx(2.2e3, rel=0.05)
+    assert abs(spool) == pytest.approx(math.sqrt(D["k_V"] / D["m_V"]), rel=0.02)
+    assert abs(spool) / (2 * np.pi) == pytest.approx(151.0, rel=0.02)
+    assert spool.real == pytest.approx(-D["d_V"] / (2 * D["m_V"]), rel=1e-6)
+    with pytest.raises(ParameterError, match="slow must be a finite negative pole"):
+        valve_column_poles(slow=0.0)
+
+
+@pytest.fixture(scope="module", params=[False, True], ids=["taps", "estimate"])
+def real_valve_steps(request):
+    """The r = 5 law with ``valve_column_poles()`` on the full leaky, overlapped valve: 24 -> 36 l/min
+    at 5 ms, down to 18 at 100 ms; ideal taps or the observer's estimate started 20 % off."""
+    from hydronet.circuits.vane_pump_servo_valve import valve_column_poles
+    times, flows = [0.0, 0.005, 0.006, 0.1, 0.101, 0.2], [4e-4, 4e-4, 6e-4, 6e-4, 3e-4, 3e-4]
+    loop = vane_pump_servo_valve_loop(reference=flow_reference(times, flows), poles=valve_column_poles(),
+                                      filter_pole=-300.0, observer=request.param)
+    res = hn.simulate(hn.compile(loop), 0.2, n_points=801)
+    return np.asarray(res.t), flow(res)
+
+
+def test_column_pole_r5_law_tracks_the_real_valve_both_ways(real_valve_steps):
+    """Where DEFAULT_POLES leave +2.7..4.8 % (module docstring), these end within 0.2 % of each
+    setting (measured +0.045 % and -0.015 %, the same on the estimate)."""
+    t, q = real_valve_steps
+    assert t[-1] == pytest.approx(0.2)
+    at = lambda when: q[np.argmin(np.abs(t - when))]         # noqa: E731
+    assert at(0.099) == pytest.approx(6e-4, rel=2e-3)
+    assert at(0.199) == pytest.approx(3e-4, rel=2e-3)
+    assert q[(t > 0.005) & (t < 0.1)].max() < 6e-4 * 1.005          # no overshoot worth the name
+    assert q[t > 0.11].min() > 3e-4 * 0.995

@@ -48,13 +48,20 @@ law holds with the bias of its model (the line's leakage is not in it) balanced 
 The r = 3 law on the same plant reaches 30.2 of 36 l/min in 100 ms and does not come back down
 (+57 % at the end of the down step). Smaller steps are worse: 24 -> 30 l/min at 5 ms takes 25 ms to
 cross the overlap (the ring error, hence the force, is smaller), then the flow runs on to
-35.3 l/min while the reference is back at 24 (40 ms) and stays there at 80 ms: the loop is not
-fit for use on the real valve. Not achieved: a small steady error (an outer integrator on
-the ring error stalled the solver at 45 ms), the law on the observer's estimate (stalls within
-1-4 ms from 1 %, 5 % and 20 % start errors; the observer beside the law converges).
+35.3 l/min while the reference is back at 24 (40 ms) and stays there at 80 ms: with these
+poles the loop is not fit for use on the real valve (and the law on the observer's estimate
+stalls within 1-4 ms from 1 %, 5 % and 20 % start errors).
 
-Observer: :class:`~hydronet.control.observers_multi.PlacedGainObserver` (of
-:mod:`hydronet.control.observers_multi`) on the full plant model measuring the ring position, the
+**Use** :func:`valve_column_poles` **on the real valve.** The default poles make the law cancel the
+plant's 2.2 kHz oil column and 151 Hz spool, which it cannot do through the overlap. Leaving both
+pairs where the plant has them and moving only the free integrator to -300 1/s (the same cure as
+the r = 3 loop's ``column_poles``) turns the law into a near ring-position feedback on the
+solenoid: 24 -> 36 -> 18 l/min steps end within 0.05 % of each setting (+0.045 %, -0.015 %
+measured), no overshoot, and the same on the observer's estimate started 20 % off
+(``tests/test_control_servo_valve_dynamics.py``; filter pole -300 1/s, so slower: 35.76 of 36 l/min
+35 ms after the step).
+
+Observer: :class:`~hydronet.control.observers_multi.PlacedGainObserver` on the full plant model measuring the ring position, the
 line pressure and the spool position (an LVDT), gain placed at the hold with the plant's
 oil-column pair kept and the four other modes at -5000 .. -6001 1/s.
 """
@@ -79,7 +86,7 @@ from .vane_pump_servo import (CHAMBER_PRESSURE, ServoEdgeLaws, LINE_PRESSURE, RI
 
 __all__ = ["IdealServoValve", "EquivalentOpening", "valve_design_circuit", "valve_design_model",
            "valve_plant_model", "vane_pump_servo_valve_loop", "SPOOL_POSITION", "SPOOL_VELOCITY", "STATES",
-           "DEFAULT_POLES", "DEFAULT_OBSERVER_POLES"]
+           "DEFAULT_POLES", "DEFAULT_OBSERVER_POLES", "valve_column_poles"]
 
 SPOOL_POSITION = "spool.flange.s"
 #: how EquivalentOpening makes the model spool's velocity: the opening's rate or the spool's own
@@ -309,6 +316,57 @@ def _hold(key: tuple) -> Any:
     kw, _ = _split(dict(key))
     v = _values("vane_pump_servo_valve_loop", VANE_PUMP_SERVO_DEFAULTS, kw)
     return hold_point(valve_plant_model(**dict(key)).system, v["q_start"], **kw)
+
+
+def valve_column_poles(slow: float = -300.0, **overrides: float) -> tuple[complex, ...]:
+    """Error poles of the r = 5 law that leave the plant's own modes where they are [R]: the
+    2.2 kHz oil-column pair and the 151 Hz spool pair of the design model's linearization at the
+    hold, and ``slow`` in place of its free integrator (the ring integrating the valve flow).
+
+    The analogue of :func:`~hydronet.circuits.vane_pump_servo_loop.column_poles` for the
+    relative-degree-5 chain. ``DEFAULT_POLES`` ((-300)^3, (-2000)^2) make the law cancel the
+    column and the spool, which the real valve's overlap and leakage do not let it do (steady
+    offsets of +2.7..4.8 %, the law on the observer's estimate stalls: module docstring); with
+    these poles the law is nearly a ring-position feedback on the solenoid, and the loop tracks
+    the real valve (measured: 24 -> 36 -> 18 l/min steps end within 0.05 %, also on the
+    observer's estimate started 20 % off; ``tests/test_control_servo_valve_dynamics.py``). Give
+    the reference filter explicitly with them (e.g. ``filter_pole=-300``): its default, the
+    fastest placed pole, would be the column's.
+
+    Parameters
+    ----------
+    slow : float
+        The pole that replaces the integrator [1/s], real, < 0, default -300.
+    **overrides : float
+        Settings of ``vane_pump_servo`` (and ``w_V``).
+
+    Returns
+    -------
+    tuple of complex
+        ``(slow, column pair, spool pair)`` [1/s].
+
+    Raises
+    ------
+    ParameterError
+        ``slow`` not a finite negative number.
+    ModelError
+        The linearization at the hold does not have two oscillatory pairs (another design).
+    """
+    from ..errors import ModelError
+    if not (np.isfinite(slow) and slow < 0):
+        raise ParameterError(f"valve_column_poles: slow must be a finite negative pole [1/s], got {slow!r}")
+    m = valve_design_model(**overrides)
+    op = _hold(_key(overrides))
+    plant_states = valve_plant_model(**overrides).system.states
+    x = np.array([float(op.x[plant_states.index(st)]) for st in m.states])
+    xs, us = ca.SX.sym("x", m.nx), ca.SX.sym("u")
+    jac = ca.Function("valve_column_a", [xs, us], [ca.jacobian(m.f(xs, m.p_default) + m.g(xs, m.p_default) * us, xs)])
+    ev = np.linalg.eigvals(np.asarray(jac(x, float(op.u[0])), dtype=float))
+    upper = sorted((e for e in ev if e.imag > 1e-6 * abs(e)), key=lambda e: -abs(e))
+    if len(upper) != 2:
+        raise ModelError(f"valve_column_poles: expected the oil-column and the spool pair in the design model's "
+                         f"linearization at the hold, got eigenvalues {np.array2string(ev, precision=4)}")
+    return (complex(slow),) + tuple(c for e in upper for c in (complex(e), complex(e.conjugate())))
 
 
 # --------------------------------------------------------------------------------------------
