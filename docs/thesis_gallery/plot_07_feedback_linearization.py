@@ -15,6 +15,19 @@ as input the relative degree is 3 with 4 states, so one internal state remains, 
 whose zero dynamics are stable (minimum phase); with the valve dynamics (solenoid force as input)
 it is 5 with 6 states. ``tests/test_circuits_vane_pump_servo.py`` checks these against closed forms
 (the edge gain of ``L_g L_f^2 h``, the zero-dynamics eigenvalue ``-G/C``).
+
+The closed loops (``hydronet.circuits.vane_pump_servo_loop``, ``..._valve``; measured in
+``examples/flow_control.py`` and the tests named there): the choice of the placed poles decides
+everything. Three poles at -300 1/s make the law cancel the plant's 2.2 kHz oil column; it then
+tracks on ideal measurements but fails under 1 kPa of pressure noise and on the plant with valve
+dynamics. ``column_poles()`` leaves the column where the plant has it and moves only the free
+integrator to -300 1/s: steps and ramps in both directions with 13.7 ms rise (the reference
+filter's closed form), no overshoot, steady error below 1e-4 l/min, with 10 kPa of pressure noise
+0.05 l/min RMS (0.006 l/min on the two-output observer's estimate), and the same law runs the plant
+with valve dynamics, also on the estimate started 20 % off. The relative-degree-5 law with the
+solenoid force as input does the same with ``valve_column_poles()`` (the spool pair kept too):
+steps end within 0.05 %. The high-gain observer from the ring position runs with ``chi`` above the
+oil column (2e4); the tracking observer's gain (four nested Jacobians) is too costly to run here.
 """
 import numpy as np
 
