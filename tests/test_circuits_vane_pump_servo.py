@@ -274,3 +274,36 @@ def test_adaptive_law_learns_the_ring_damping_after_a_change():
         assert res[f"{law}.theta"][-1] == pytest.approx(300.0, rel=0.05)
     x0 = res[RING_POSITION][0]
     assert abs(res[RING_POSITION][-1] - x0) < 20e-6         # held, as without the mismatch
+
+
+# --------------------------------------------------------------------------------------------
+# the registered closed loop: get("vane_pump_servo", controller=..., observer=...)
+
+
+@pytest.mark.parametrize("controller, observer, valve_dynamics", [
+    ("flc", "none", False), ("feedforward", "none", False), ("adaptive", "none", False),
+    ("flc", "high_gain", False), ("flc", "two_output", True)])
+def test_registered_closed_loop_tracks_its_flow_steps(controller, observer, valve_dynamics):
+    """The registry's closed loop (column poles, filter at -300 1/s) follows its scenario's
+    24 -> 36 -> 18 l/min steps: 0.2 s after each step the delivered flow is within 0.05 % of the
+    setting (measured <= 2e-4 %), with every law, on the observers' estimates and with valve
+    dynamics."""
+    from hydronet.circuits.vane_pump_servo_loop import SCENARIO_FLOWS, SCENARIO_TIMES
+    from hydronet.circuits.vane_pump_servo import delivered_flow
+    c = hn.circuits.get("vane_pump_servo", controller=controller, observer=observer, valve_dynamics=valve_dynamics)
+    res = hn.simulate(hn.compile(c), c.metadata["t_end"], n_points=c.metadata["n_points"])
+    t = np.asarray(res.t)
+    assert t[-1] == pytest.approx(SCENARIO_TIMES[-1])
+    q = np.array([delivered_flow(a, b) for a, b in zip(res[RING_POSITION], res[LINE_PRESSURE])])
+    for when, setting in ((SCENARIO_TIMES[1] - 1e-3, SCENARIO_FLOWS[0]), (SCENARIO_TIMES[3] - 1e-3, SCENARIO_FLOWS[2]),
+                          (SCENARIO_TIMES[-1] - 1e-3, SCENARIO_FLOWS[-1])):
+        assert q[np.argmin(np.abs(t - when))] == pytest.approx(setting, rel=5e-4), (when, setting)
+
+
+def test_registered_closed_loop_options_are_checked():
+    with pytest.raises(ParameterError, match="needs a controller"):
+        hn.circuits.get("vane_pump_servo", observer="two_output")
+    with pytest.raises(ParameterError, match="needs edge='both'"):
+        hn.circuits.get("vane_pump_servo", controller="flc", edge="drop")
+    with pytest.raises(ParameterError, match="controller must be one of"):
+        hn.circuits.get("vane_pump_servo", controller="pid")

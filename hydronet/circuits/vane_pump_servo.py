@@ -480,7 +480,8 @@ def add_servo_pump(c: Circuit, tank: Any, v: dict[str, float],
 
 @register("vane_pump_servo", "vane pump (Table 6.2) whose actuation chamber is fed by a servo valve: flow control "
                              "plant, input spool position (relative degree 3) or solenoid force (5)")
-def vane_pump_servo(valve_dynamics: bool = False, edge: str = "both", **overrides: float) -> Circuit:
+def vane_pump_servo(valve_dynamics: bool = False, edge: str = "both", controller: str | None = None,
+                    observer: str = "none", **overrides: float) -> Circuit:
     """The Table 6.2 vane pump with a servo valve on its actuator chamber (thesis chapter 8,
     reference section 8 [R]); see the module docstring for the equations.
 
@@ -505,6 +506,13 @@ def vane_pump_servo(valve_dynamics: bool = False, edge: str = "both", **override
         input ``servo.x``), the design models of the separate drop and rise laws. "ideal": both
         ideal edges with one input each (``servo_drop.x``, ``servo_rise.x``; the observers' model).
         The last three need ``valve_dynamics=False``.
+    controller : {None, "flc", "feedforward", "adaptive"}
+        None (default): the open plant. Otherwise the closed flow loop of chapter 8 with that law
+        and a flow-step scenario
+        (:func:`~hydronet.circuits.vane_pump_servo_loop.flow_control_scenario`); needs
+        ``edge="both"``.
+    observer : {"none", "high_gain", "tracking", "luenberger", "two_output"}
+        With ``controller``: the observer the law runs on (default "none": measured states).
     **overrides : float
         Any key of ``VANE_PUMP_SERVO_DEFAULTS`` (SI units).
 
@@ -516,6 +524,15 @@ def vane_pump_servo(valve_dynamics: bool = False, edge: str = "both", **override
         ``vent``, ``load``, ``servo`` (``servo_drop`` and ``servo_rise`` with ``edge="ideal"``; and
         ``spool``, ``solenoid`` with valve dynamics).
     """
+    if controller is not None:
+        if edge != "both":
+            raise ParameterError(f"vane_pump_servo: controller={controller!r} closes the loop around the full valve; "
+                                 f"it needs edge='both', got edge={edge!r}")
+        from .vane_pump_servo_loop import flow_control_scenario      # the loop builds this plant
+        return flow_control_scenario(controller, observer, valve_dynamics=valve_dynamics, **overrides)
+    if observer != "none":
+        raise ParameterError(f"vane_pump_servo: observer={observer!r} needs a controller (controller='flc', "
+                             f"'feedforward' or 'adaptive')")
     v = _values("vane_pump_servo", VANE_PUMP_SERVO_DEFAULTS, overrides)
     if not isinstance(valve_dynamics, bool):
         raise ParameterError(f"vane_pump_servo: valve_dynamics must be True or False, got {valve_dynamics!r}")

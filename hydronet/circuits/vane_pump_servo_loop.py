@@ -134,7 +134,7 @@ from .vane_pump_servo import (CHAMBER_PRESSURE, ServoEdgeLaws, LINE_PRESSURE, RI
                               VANE_PUMP_SERVO_DEFAULTS, design_equilibrium, ring_position_for_flow, vane_pump_servo)
 from .vane_pump import _values
 
-__all__ = ["vane_pump_servo_loop", "EdgeSelector", "EdgeSplit", "MultiSine", "design_model", "observer_model",
+__all__ = ["vane_pump_servo_loop", "flow_control_scenario", "EdgeSelector", "EdgeSplit", "MultiSine", "design_model", "observer_model",
            "CONTROLLERS", "OBSERVERS", "STATES", "flow_reference", "column_poles",
            "two_output_observer_model"]
 
@@ -365,6 +365,49 @@ def flow_reference(times: Sequence[float], flows: Sequence[float], **overrides: 
     (piecewise linear between them: equal neighbouring times are not allowed, so a step is a
     1 ms ramp), each flow mapped by :func:`ring_position_for_flow`."""
     return Table(times, [ring_position_for_flow(q, **overrides) for q in flows])
+
+
+#: the flow-step scenario of the registered closed loop: settings [m^3/s] at times [s]
+SCENARIO_TIMES = (0.0, 0.05, 0.051, 0.25, 0.251, 0.5)
+SCENARIO_FLOWS = (4e-4, 4e-4, 6e-4, 6e-4, 3e-4, 3e-4)
+#: two-output observer poles that converge in the loop (module docstring)
+TWO_OUTPUT_POLES = (-2475.68 + 13529.8j, -2475.68 - 13529.8j, -5000.0, -5001.0)
+
+
+def flow_control_scenario(controller: str = "flc", observer: str = "none", *, valve_dynamics: bool = False,
+                          **overrides: float) -> Circuit:
+    """The closed flow loop as ``hydronet.circuits.get("vane_pump_servo", controller=...)`` builds
+    it: :func:`vane_pump_servo_loop` with the robust design of the measurements above -- the laws
+    on :func:`column_poles` with the reference filter at -300 1/s, the high-gain observer at
+    ``chi`` = 2e4 (above the oil column), the two-output observer on ``TWO_OUTPUT_POLES`` -- and
+    the flow steps 24 -> 36 l/min at 50 ms and -> 18 l/min at 250 ms over 0.5 s (the thesis'
+    figures; 1 ms ramps).
+
+    Parameters
+    ----------
+    controller : {"flc", "feedforward", "adaptive"}
+        The law (see :func:`vane_pump_servo_loop`).
+    observer : {"none", "high_gain", "tracking", "luenberger", "two_output"}
+        The observer the law runs on ("none": measured states). "tracking" compiles in about
+        35 s and does not run in reasonable time on this plant (module docstring).
+    valve_dynamics : bool
+        The plant with the spool's own dynamics (the laws stay the r = 3 laws).
+    **overrides : float
+        Settings of ``vane_pump_servo``.
+
+    Returns
+    -------
+    Circuit
+        As :func:`vane_pump_servo_loop`.
+    """
+    extra: dict[str, Any] = {}
+    if observer == "high_gain":
+        extra["chi"] = 2e4
+    elif observer in ("two_output", "luenberger"):
+        extra["observer_poles"] = TWO_OUTPUT_POLES
+    ref = flow_reference(SCENARIO_TIMES, SCENARIO_FLOWS, **overrides)
+    return vane_pump_servo_loop(controller, observer, valve_dynamics=valve_dynamics, reference=ref,
+                                poles=column_poles(**overrides), filter_pole=-300.0, **extra, **overrides)
 
 
 # --------------------------------------------------------------------------------------------
