@@ -107,6 +107,21 @@ def main() -> None:
     print(f"\n== vane_pump_servo_loop('flc') (drop/rise laws, spool position input)\n  derive laws + wire + "
           f"compile {t_build * 1e3:7.1f} ms ({loop.nx} states); simulate 0.1 s: open loop (spool held) "
           f"{t_open * 1e3:7.1f} ms, closed loop {t_closed * 1e3:7.1f} ms (x{t_closed / t_open:.2f})")
+    # the r = 5 loop on the real valve (hydronet.circuits.vane_pump_servo_valve, valve_column_poles):
+    # the design model's law is derived, the real valve is reached through EquivalentOpening
+    from hydronet.circuits.vane_pump_servo_loop import flow_reference
+    from hydronet.circuits.vane_pump_servo_valve import valve_column_poles, vane_pump_servo_valve_loop
+    ref = flow_reference([0.0, 0.01, 0.011, 0.1], [4e-4, 4e-4, 6e-4, 6e-4])
+    for observer in (False, True):
+        loop5, t_build5 = timed(lambda: hn.compile(vane_pump_servo_valve_loop(
+            reference=ref, poles=valve_column_poles(), filter_pole=-300.0, observer=observer)))
+        open5 = hn.compile(vane_pump_servo(valve_dynamics=True))
+        _, t_open5 = timed(lambda: hn.simulate(open5, t_end=0.1, n_points=201, max_wall=60), repeat=3)
+        _, t_closed5 = timed(lambda: hn.simulate(loop5, t_end=0.1, n_points=201, max_wall=60), repeat=3)
+        print(f"\n== vane_pump_servo_valve_loop (r = 5, valve_column_poles{', observer from 20 % off' if observer else ''})"
+              f"\n  derive law + wire + compile {t_build5 * 1e3:7.1f} ms ({loop5.nx} states); simulate a 24 -> 36 l/min "
+              f"step, 0.1 s: open loop (force held) {t_open5 * 1e3:7.1f} ms, closed loop {t_closed5 * 1e3:7.1f} ms "
+              f"(x{t_closed5 / t_open5:.2f})")
 
 
 if __name__ == "__main__":
