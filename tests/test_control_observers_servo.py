@@ -19,7 +19,7 @@ import pytest
 import hydronet as hn
 from hydronet.circuits.vane_pump_servo import (CHAMBER_PRESSURE, LINE_PRESSURE, RING_POSITION, delivered_flow,
                                                design_equilibrium, ring_position_for_flow)
-from hydronet.circuits.vane_pump_servo_loop import (design_model, flow_reference, two_output_observer_model,
+from hydronet.circuits.vane_pump_servo_loop import (flow_reference, two_output_observer_model,
                                                     vane_pump_servo_loop)
 from hydronet.control.observers_multi import placed_observer_gain
 
@@ -107,34 +107,27 @@ def test_estimate_error_decays_at_the_designed_rate_beside_the_loop(beside):
 
 @pytest.fixture(scope="module")
 def high_gain_in_loop():
-    """The single-output high-gain observer (ring position measured) with chi = 2e4 1/s, above the
-    13.6e3 rad/s of the oil column, the law running on its estimate, the ring held."""
-    loop = vane_pump_servo_loop("flc", observer="high_gain", chi=2e4, observer_error=0.2)
+    """The single-output high-gain observer (ring position measured) at its default chi = 600 1/s,
+    the law running on its estimate, the ring held."""
+    loop = vane_pump_servo_loop("flc", observer="high_gain", observer_error=0.2)
     return hn.simulate(hn.compile(loop), t_end=0.04, n_points=401)
 
 
-def test_high_gain_observer_above_the_oil_column_converges_in_the_loop(high_gain_in_loop):
-    """chi = 600 (below the column) does not finish 0.08 s within 90 s of CPU; with chi above the
-    column the injection dominates the model's nonlinearity (measured: pressure errors 0.2 ->
-    3e-3 at 10 ms -> 9e-5 at 20 ms)."""
+def test_high_gain_observer_converges_in_the_loop(high_gain_in_loop):
+    """With the injection ``Q^-1 (chi k_1, .., chi^4 k_4)`` solved in scaled coordinates (the
+    unscaled symbolic solve, which does not pivot, got both pressure gains with the wrong sign on
+    this plant: Q spans 18 decades in SI units) the default chi converges from 20 % off with the
+    law on the estimate (measured: relative errors <= 5e-5 at 5 ms, ~1.5e-5 at 20 ms, the floor of
+    the ideal model's missing valve leakage)."""
     res = high_gain_in_loop
     t = np.asarray(res.t)
     errors = relative_errors(res)
     for path in (CHAMBER_PRESSURE, LINE_PRESSURE):
         assert errors[path][0] > 0.15                                   # started ~20 % off
     for path, err in errors.items():
-        assert err[t >= 0.01].max() < 1e-2, path
-        assert err[t >= 0.02].max() < 1e-3, path
-    # the pressure error decays at the rate of the zero dynamics (the line volume discharging,
-    # the one state the ring position reaches only through the line), not at chi times a base pole
-    # (measured -410 .. -363 1/s in the loop, -354 .. -343 beside; the zero dynamics -337 1/s)
-    m = design_model("drop")
-    eq = design_equilibrium(ring_position_for_flow(Q0))
-    zd = m.zero_dynamics(np.array([eq[s] for s in m.states]))
-    window = (t >= 0.005) & (t <= 0.02)
-    rate = np.polyfit(t[window], np.log(errors[CHAMBER_PRESSURE][window]), 1)[0]
-    assert rate == pytest.approx(zd.eigenvalues[0].real, rel=0.3)
+        assert err[t >= 0.005].max() < 1e-3, path
+        assert err[t >= 0.02].max() < 1e-4, path
     # the law on the estimate holds the flow (the wrong start kicks the ring first)
     flow = np.array([delivered_flow(a, b) for a, b in zip(res[RING_POSITION], res[LINE_PRESSURE])])
-    assert flow[-1] == pytest.approx(Q0, rel=1e-2)
+    assert flow[-1] == pytest.approx(Q0, rel=1e-3)
     assert np.all(np.asarray(res[CHAMBER_PRESSURE]) > 2e5)

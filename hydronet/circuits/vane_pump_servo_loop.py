@@ -67,32 +67,23 @@ runs beside the law, ``observer_in_loop=False``). With the pole choice below (oi
 Luenberger observer from the ring position alone also runs through from 20 % off in the loop
 (chamber-pressure error 1.6e5 -> 1.8e4 Pa at 5 ms -> 19 Pa at 80 ms, measured once, not in a
 test); with four poles at -600 1/s it does not finish 0.08 s within 90 s of CPU.
-High-gain observer, ring position measured: the observability map's pressure columns are nearly
-parallel (scaled condition 48; the 2x2 pressure block of rows 3-4 has a determinant 2.4 % of its
-terms), so ``Q^-1`` makes the injection ~1e14 Pa/(s m) along the ``p_1``/``p_S`` direction. Its
-linearized error poles at the hold are harmless (chi = 600: the column pair and -1383 +- 867j 1/s),
-and the ODE's stiffness is not the obstacle either (the loop's Jacobian has an observer eigenvalue
--5e5 1/s at chi = 600, growing ~chi^4, and chi = 2e4 runs). What fails is chi *below* the oil
-column (1.36e4 rad/s): the injection does not dominate the model's nonlinearity (``L_f^4 h`` has
-``omega_h^2``-sized slopes), the gain varies fast with the estimate and the implicit solver's
-Newton iteration fails at nearly every step (beside, from the exact start: chi = 600 needs 4111
-steps and 5315 Jacobian setups for 2 ms; chi = 500: 391 steps, 700: 105, 100 / 3000 / 2e4: ~48;
-from 20 % off chi = 3000 stalls at 11 ms beside and at 2.1 ms in the loop). With ``chi`` = 2e4,
-above the column, it converges from 20 % off beside and in the loop (pressure errors 0.2 -> 3e-3 at
-10 ms -> 9e-5 at 20 ms -> ~1e-5, the floor of the ideal model's missing leakage; 0.08 s in 2.5 /
-3.4 s; tests/test_control_observers_servo.py); in the loop chi = 1e4 runs too (8487 steps for
-0.04 s), chi = 5e4 in 677 steps. Whatever chi (1e4 .. 2e4), the pressure error decays at
--343 .. -410 1/s, the rate of the zero dynamics (-337 1/s: the line volume discharging), not at
-chi times a base pole: the ``p_1``/``p_S`` direction is reached only through the line.
-``measured=`` picks another measurement: from the
-chamber pressure the map is better conditioned (scaled condition 31) and the gains are of the order
-of chi (chi = 600: 2.4e3 1/s on ``p_S``, 3.6e3 on ``p_1``) and it runs from the exact start (68
-steps for 2 ms), but from 20 % off (the ring position then starts 0.35 mm off) chi = 600 stalls at
-0.09 ms. The velocity alone does not observe the position (scaled condition 3e4).
-Tracking observer: the time-varying Ackermann gain needs four nested Jacobians of the model along
-``F`` (with the tear variable of the ideal valve differentiated implicitly): compiling the loop
-takes 33-38 s, and 2 ms from the exact start did not finish in a further 60 s of CPU (ring
-position, poles -600 or -3000 1/s): the cost is the expression, not the ODE. Not usable here.
+High-gain observer, ring position measured: the injection ``Q^-1 (chi k_1, .., chi^4 k_4)`` is
+solved in scaled coordinates (``hydronet.control.observers.observability_scales``): ``Q`` spans 18
+decades in SI units and CasADi's symbolic solve does not pivot, so the unscaled solve used before
+got both pressure gains with the wrong sign at the hold (at chi = 600: -2.8e13 / -4.4e13 instead
+of +1.6e14 / +2.2e14). Everything an earlier session measured on the high-gain observer here (that
+chi had to exceed the oil column, the decay at the zero-dynamics rate, stalls below chi = 1e4)
+came from that wrong gain. With the scaled solve the default chi = 600 converges from 20 % off
+beside and in the loop (relative errors <= 5e-5 at 5 ms, ~1.5e-5 at 20 ms: the floor of the ideal
+model's missing valve leakage; 0.02 s simulated in 0.09 s; tests/test_control_observers_servo.py),
+chi = 2e4 too. ``measured=`` picks another measurement (the chamber pressure: scaled condition 31;
+the velocity alone does not observe the position, scaled condition 3e4).
+Tracking observer (ring position, ``observer_poles=TWO_OUTPUT_POLES``): gain by directional
+derivatives and the same scaled solve, compiles in 0.6 s and converges from 20 % off beside the
+law and in the loop (errors < 1e-2 from 1.35 ms, floor ~4e-4); it fails in fast flow steps, where
+the ring position loses observability (det Q changes sign; :class:`~hydronet.control.TrackingObserver`,
+tests/test_control_tracking_servo.py). The extended Luenberger observer uses the scaled solve as
+well; its numbers above were measured before that change.
 ``observer_in_loop=False`` runs an observer beside the law.
 
 ``observer="two_output"`` measures the line pressure as well and uses
@@ -379,7 +370,7 @@ def flow_control_scenario(controller: str = "flc", observer: str = "none", *, va
     """The closed flow loop as ``hydronet.circuits.get("vane_pump_servo", controller=...)`` builds
     it: :func:`vane_pump_servo_loop` with the robust design of the measurements above -- the laws
     on :func:`column_poles` with the reference filter at -300 1/s, the high-gain observer at
-    ``chi`` = 2e4 (above the oil column), the two-output observer on ``TWO_OUTPUT_POLES`` -- and
+    its default ``chi``, the other observers on ``TWO_OUTPUT_POLES`` -- and
     the flow steps 24 -> 36 l/min at 50 ms and -> 18 l/min at 250 ms over 0.5 s (the thesis'
     figures; 1 ms ramps).
 
@@ -388,8 +379,9 @@ def flow_control_scenario(controller: str = "flc", observer: str = "none", *, va
     controller : {"flc", "feedforward", "adaptive"}
         The law (see :func:`vane_pump_servo_loop`).
     observer : {"none", "high_gain", "tracking", "luenberger", "two_output"}
-        The observer the law runs on ("none": measured states). "tracking" compiles in about
-        35 s and does not run in reasonable time on this plant (module docstring).
+        The observer the law runs on ("none": measured states). "tracking" converges at the
+        hold but loses the state in a fast flow step (the ring position stops observing it;
+        :class:`~hydronet.control.TrackingObserver`).
     valve_dynamics : bool
         The plant with the spool's own dynamics (the laws stay the r = 3 laws).
     **overrides : float
@@ -401,9 +393,7 @@ def flow_control_scenario(controller: str = "flc", observer: str = "none", *, va
         As :func:`vane_pump_servo_loop`.
     """
     extra: dict[str, Any] = {}
-    if observer == "high_gain":
-        extra["chi"] = 2e4
-    elif observer in ("two_output", "luenberger"):
+    if observer in ("two_output", "luenberger", "tracking"):
         extra["observer_poles"] = TWO_OUTPUT_POLES
     ref = flow_reference(SCENARIO_TIMES, SCENARIO_FLOWS, **overrides)
     return vane_pump_servo_loop(controller, observer, valve_dynamics=valve_dynamics, reference=ref,
@@ -435,7 +425,7 @@ def vane_pump_servo_loop(controller: str = "flc", observer: str = "none", *, val
     observer : {"none", "high_gain", "tracking", "luenberger", "two_output"}
         Full state feedback from ideal taps ("none"), or the ring position (or ``measured``)
         measured and the state estimated by :class:`~hydronet.control.HighGainObserver` (gain
-        ``chi``; it needs ``chi`` above the 1.36e4 rad/s oil column, e.g. 2e4: module docstring),
+        ``chi``),
         :class:`~hydronet.control.TrackingObserver` (``observer_poles``) or
         :class:`~hydronet.control.ExtendedLuenberger` (``observer_poles``, ``"luenberger"``).
         ``"two_output"``: :class:`~hydronet.control.observers_multi.PlacedGainObserver` measuring the
@@ -448,8 +438,7 @@ def vane_pump_servo_loop(controller: str = "flc", observer: str = "none", *, val
     poles : sequence of complex
         Poles of the tracking error (three) [1/s], default -300 (triple).
     chi : float
-        High-gain factor [1/s], default 600 (kept for compatibility: below the oil column it does
-        not run through from a wrong start; 1e4 .. 5e4 do, measured).
+        High-gain factor [1/s], default 600 (converges from 20 % off; module docstring).
     observer_poles : sequence of complex
         Tracking observer poles (four) [1/s], default -600 (four-fold).
     observer_error : float

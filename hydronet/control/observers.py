@@ -36,6 +36,17 @@ flow-driven cylinder measured by its pressure, 5 % position error, law poles -50
 diverges, while ``ExtendedLuenberger`` converges). High-gain observers peak: from a wrong start the
 estimate overshoots before it converges, and a law acting on it passes the peak to the plant.
 
+Numerics (measured on the servo vane pump, ring position measured; TrackingObserver's notes):
+CasADi's symbolic ``solve`` factorizes without numerical pivoting, and on a badly scaled ``Q`` (SI
+units, rows 1 .. 1.7e9, condition 2e18) it returns ``Q^-1 e_n`` wrong by orders of magnitude (at the
+pump's hold: ``(-1426, -2064, 2e-6, -3e-7)`` for ``(0.379, 0.547, 0, 0)``). Every observer here
+therefore solves in scaled states and rows (:func:`observability_scales`, ``_scaled_solve``; the
+same vector in exact arithmetic, identical to 1e-15 on the well-scaled test plants). Unscaled,
+the high-gain injection ``Q^-1 (chi^i k_i)`` at the pump's hold came out ``(-2.8e13, -4.4e13,
+3.0e5, 2.1e6)`` for the exact ``(1.6e14, 2.2e14, 2.4e3, 2.2e6)`` at ``chi`` = 600 (wrong sign on
+both pressures): with the scaled solve the default chi converges there from 20 % off, where the
+unscaled gain stalled.
+
 Ports (every observer)
 ----------------------
 y : RealInput
@@ -57,7 +68,8 @@ from ..errors import ModelError, ParameterError
 from .blocks import EstimatePorts, ModelBlock, mangle
 from .design import gains_from_poles, substitute
 
-__all__ = ["HighGainObserver", "ExtendedLuenberger", "TrackingObserver", "ObserverBlock"]
+__all__ = ["HighGainObserver", "ExtendedLuenberger", "TrackingObserver", "ObserverBlock", "tracking_gain",
+           "observability_scales"]
 
 
 def _suffix(j: int, n: int) -> str:
@@ -106,6 +118,7 @@ class ObserverBlock(EstimatePorts, ModelBlock):
                                  f"coefficient of s^{j} of the observer's characteristic polynomial"))
                    for j in range(n)]
         self._check_observable(what, at)
+        self._scales = observability_scales(model, at)
 
     def _setup_poles(self, model: Any, poles: Sequence[complex], x0: Sequence[float] | None, what: str,
                      at: Any = None) -> None:
@@ -167,12 +180,26 @@ class ObserverBlock(EstimatePorts, ModelBlock):
         return eqs
 
 
-def _solve_last_unit(M: ca.SX, n: int) -> ca.SX:
-    """``v`` with ``M v = e_n`` (the last unit vector; ``M`` n x n, the observability matrix of the
-    Ackermann formulas)."""
+def _scaled_solve(M: ca.SX, rhs: Any, scales: tuple[np.ndarray, np.ndarray] | None) -> ca.SX:
+    """``v`` with ``M v = rhs`` (``M`` n x n symbolic), solved as ``d * solve(diag(r) M diag(d),
+    diag(r) rhs)`` with the scales ``(d, r)`` of :func:`observability_scales` (the same vector in
+    exact arithmetic): CasADi's symbolic ``solve`` does not pivot, and an observability matrix in SI
+    units can span 18 decades (servo vane pump), where the unscaled solve is wrong by orders of
+    magnitude. ``scales=None``: unscaled."""
+    n = M.shape[0]
+    if n == 1:
+        return rhs / M
+    if scales is None:
+        return ca.solve(M, rhs)
+    d, r = (ca.DM(np.asarray(a, dtype=float).ravel()) for a in scales)
+    Ms = ca.mtimes(ca.mtimes(ca.diag(r), M), ca.diag(d))
+    return d * ca.solve(Ms, r * rhs)
+
+
+def _last_unit(n: int) -> ca.DM:
     e_n = ca.DM.zeros(n, 1)
     e_n[n - 1] = 1.0
-    return ca.solve(M, e_n) if n > 1 else e_n / M
+    return e_n
 
 
 def _observability(model: Any, field: ca.SX, n: int) -> ca.SX:
@@ -185,6 +212,87 @@ def _observability(model: Any, field: ca.SX, n: int) -> ca.SX:
         rows.append(grad)
         phi = ca.mtimes(grad, field)
     return ca.vertcat(*rows)
+
+
+def _along(model: Any, expr: ca.SX, direction: ca.SX) -> ca.SX:
+    """Total directional derivative ``(d expr/dx) direction`` of an expression of ``(x, z, p)``
+    (tear variables eliminated: ``dz = dz/dx direction``), by one forward-mode sweep (``jtimes``).
+
+    The tracking observer's gain nests such derivatives ``2n`` deep; a directional derivative costs
+    a small multiple of its argument's graph, where a full Jacobian followed by a product costs about
+    ``n`` times that per level -- the difference between ~9e4 and ~1.1e6 SX nodes on the servo pump
+    (TrackingObserver's notes)."""
+    iv = model.implicit
+    if iv.nz:
+        return ca.jtimes(expr, ca.vertcat(iv.x, iv.z), ca.vertcat(direction, ca.mtimes(iv.dz_dx, direction)))
+    return ca.jtimes(expr, iv.x, direction)
+
+
+def observability_scales(model: Any, at: Any = None) -> tuple[np.ndarray, np.ndarray]:
+    """Column and row scales ``(d, r)`` of the observability map ``Q = d/dx (h, L_f h, ..)`` [R]:
+    ``d`` the states' nominal values (1 where a nominal is not positive), ``r_k`` the inverse of
+    the largest entry of row ``k`` of ``Q diag(d)`` at ``at`` (default the start point; 1 for a
+    zero row), so that ``diag(r) Q diag(d)`` has entries of order one there.
+
+    Why: CasADi's symbolic ``solve`` factorizes without numerical pivoting, and the rows of ``Q``
+    span the powers of the plant's rates (servo vane pump: 1 .. 1.7e9 in SI units, a condition of
+    2e18 unscaled) -- there the unscaled symbolic solve returned ``Q^-1 e_n`` wrong by three orders of
+    magnitude (module docstring; TrackingObserver's notes)."""
+    iv = model.implicit
+    n = model.nx
+    d = np.asarray(model.x_nominal, dtype=float).copy()
+    d[~(np.isfinite(d) & (d > 0))] = 1.0
+    fun = iv.function("obsv_scales", [iv.jacobian(ca.vertcat(*[model.lie_expr(k, 0) for k in range(n)]))])
+    x, p = model.point(at)
+    Qd = np.asarray(fun(x, p), dtype=float).reshape(n, n) * d[None, :]
+    big = np.abs(Qd).max(axis=1)
+    r = np.where(np.isfinite(big) & (big > 0), 1.0 / np.where(big > 0, big, 1.0), 1.0)
+    return d, r
+
+
+def tracking_gain(model: Any, field: ca.SX, coeffs: Sequence[Any],
+                  scales: tuple[np.ndarray, np.ndarray] | None = None) -> ca.SX:
+    """The tracking observer's gain ``l = sum_{j=0}^{n} c_j M^j v`` (n x 1, ``c_n = 1``) in the
+    model's symbols ``(x, z, p)`` (and whatever ``field`` and ``coeffs`` contain) [R].
+
+    Parameters
+    ----------
+    model : AffineModel
+        One output ``h``; ``n`` states.
+    field : casadi.SX
+        The vector field ``F = f + g u`` (n x 1) with the input held (its rate neglected).
+    coeffs : sequence
+        ``c_0 .. c_{n-1}``, the coefficients of ``s^0 .. s^{n-1}`` of the monic characteristic
+        polynomial of the error (numbers or SX symbols) [1/s^(n-j)].
+    scales : (array, array), optional
+        Column and row scales ``(d, r)`` of ``Q`` (:func:`observability_scales`): ``v`` is solved as
+        ``d * solve(diag(r) Q diag(d), r_n e_n)``, the same vector in exact arithmetic. Default: no
+        scaling.
+
+    Notes
+    -----
+    ``Q = d/dx (h, L_F h, .., L_F^{n-1} h)``, ``Q v = e_n``, ``M w = A w - (dw/dx) F`` with
+    ``A = dF/dx``. Every product ``A w``, ``(dw/dx) F`` and ``L_F phi`` is formed as one
+    directional (forward-mode) derivative (:func:`_along`) rather than a full Jacobian times a
+    vector, and the graph is merged (``casadi.cse``) after each level, so that the ``2n`` nested
+    derivatives grow about 2.2 times per level instead of ~5 times (servo vane pump, n = 4: 2.9e4 SX
+    nodes instead of 1.1e6; TrackingObserver's notes). The values are those of the Jacobian form
+    (within rounding: below 1e-14 relative on the plants of tests/test_control_observers.py).
+    """
+    iv = model.implicit
+    n = model.nx
+    lie = [model.expressions[2][0]]
+    for _ in range(n - 1):
+        lie.append(ca.cse(_along(model, lie[-1], field)))
+    Q = ca.cse(iv.jacobian(ca.vertcat(*lie)))
+    v = ca.cse(_scaled_solve(Q, _last_unit(n), scales))
+    c = list(coeffs) + [1.0]
+    total = c[0] * v
+    w = v
+    for j in range(1, n + 1):
+        w = ca.cse(_along(model, field, w) - _along(model, w, field))     # M w = A w - (dw/dx) F
+        total = total + c[j] * w
+    return ca.cse(total)
 
 
 class HighGainObserver(ObserverBlock):
@@ -230,7 +338,7 @@ class HighGainObserver(ObserverBlock):
         c = self._char_coeffs()              # c_j: coefficient of s^j; k_i = c_{n-i}
         chi = self.sym("chi")
         inj = ca.vertcat(*[chi ** i * c[n - i] for i in range(1, n + 1)])
-        return ca.solve(Q, inj) if n > 1 else inj / Q
+        return _scaled_solve(Q, inj, self._scales)
 
 
 class ExtendedLuenberger(ObserverBlock):
@@ -272,7 +380,7 @@ class ExtendedLuenberger(ObserverBlock):
         for j in range(1, n + 1):
             power = ca.mtimes(power, A)
             pA = pA + power * (c[j] if j < n else 1.0)
-        v = _solve_last_unit(O, n)
+        v = _scaled_solve(O, _last_unit(n), self._scales)
         return ca.mtimes(pA, v)
 
 
@@ -288,7 +396,51 @@ class TrackingObserver(ObserverBlock):
     x0 : optional
         Start of the estimate.
     at : optional
-        Point of the observability check (default the model's start point).
+        Point of the observability check and of the scales of the gain's linear solve
+        (:func:`observability_scales`; default the model's start point).
+
+    Notes
+    -----
+    The gain is :func:`tracking_gain` (directional derivatives, merged graph, scaled solve).
+    Measured on the thesis' servo vane pump (``vane_pump_servo_loop("flc", "tracking",
+    poles=column_poles(), filter_pole=-300, observer_poles=(-2475.68 +- 13529.8j, -5000, -5001))``,
+    ring position measured, 4 states; a shared 2-core machine) against the earlier form (full
+    Jacobians times vectors, nested, unscaled ``solve``):
+
+    ========================================  ==================  ===================
+    quantity                                  before              now
+    ========================================  ==================  ===================
+    SX nodes of the gain ``l``                1.12e6              2.9e4
+    nodes of the loop's ``f_ode`` (beside)    3.74e6              9.9e4
+    one ``f_ode`` evaluation                  16 ms               0.56 ms
+    compiling the loop                        8.5 s (33-38 s      0.6 s
+                                              reported earlier)
+    simulating                                2 ms not in 60 s    10 ms in 1.8 s, 30 ms
+                                                                  in 2.0 s (with setup)
+    ========================================  ==================  ===================
+
+    Beside the law (``observer_in_loop=False``) and with the law on the estimate, from 20 % off
+    (pressures 1.2 times, velocity 2e-3 m/s): every state's error below 1e-2 of its range from
+    1.35 ms, below 2.4e-3 after 2 ms, and a floor of ~4e-4 on the pressures from 3 ms on (the ideal
+    model's missing valve leakage); tests/test_control_tracking_servo.py. At the hold the error
+    matrix ``A - l C`` has the designed poles to 1e-6 (before, with the unscaled solve: the column
+    pair, -352 1/s and +4.1e9 1/s, i.e. nothing placed, and the error decayed at ~-370 1/s).
+    Four poles at -600 1/s (beside, from 20 % off) do not run through: the estimated pressures fall
+    to ~1e5 Pa by 0.7 ms and the step size collapses (a 30 s wall budget spent there); four at
+    -3000 1/s run (10 ms in 17.7 s, 1659 steps against 258) but do not converge: the estimate
+    leaves the trajectory (relative errors 0.9 on the pressures, 1.0 on the ring position from
+    1 ms on). A gain that must move the oil column (1.36e4 rad/s) acts through the model's
+    nonlinearity far from the estimate; the poles above keep the column where it is.
+
+    What does not work on that plant: a flow step. Along the 24 -> 36 l/min increase the ring
+    position stops observing the state: ``det Q`` (``F`` with the valve open, scaled as above)
+    changes sign at 24.7 ms of a 10 ms ramp from 20 ms (rise-edge opening 6.7e-5 m past the
+    overlap; scaled condition 104 at the hold, 5.5e4 next to the crossing), so the gain, ``~ Q^-1``,
+    passes through a pole. Beside the law the estimate survives that 10 ms ramp (errors <= 3.4e-4
+    throughout, 60 ms in 3.8 s) but not a 3 ms or 1 ms ramp (diverges at 22.8 / 21.9 ms); with
+    the law on the estimate the 10 ms ramp fails too (24.98 ms). This is the measurement's
+    observability, not the implementation; the two-output observer (line pressure measured as
+    well) is the one for steps.
     """
 
     def __init__(self, model: Any, *, poles: Sequence[complex], x0: Sequence[float] | None = None,
@@ -297,16 +449,4 @@ class TrackingObserver(ObserverBlock):
         super().__init__(**kwargs)
 
     def _gain(self, F: ca.SX, u: ca.SX) -> ca.SX:
-        m = self.model
-        n = m.nx
-        iv = m.implicit
-        Q = _observability(m, F, n)
-        v = _solve_last_unit(Q, n)
-        A = iv.jacobian(F)
-        c = self._char_coeffs() + [1.0]
-        total = c[0] * v
-        w = v
-        for j in range(1, n + 1):
-            w = ca.mtimes(A, w) - ca.mtimes(iv.jacobian(w), F)     # M w = A w - dw/dt along F
-            total = total + c[j] * w
-        return total
+        return tracking_gain(self.model, F, self._char_coeffs(), self._scales)
