@@ -26,8 +26,10 @@ filter's closed form), no overshoot, steady error below 1e-4 l/min, with 10 kPa 
 0.05 l/min RMS (0.006 l/min on the two-output observer's estimate), and the same law runs the plant
 with valve dynamics, also on the estimate started 20 % off. The relative-degree-5 law with the
 solenoid force as input does the same with ``valve_column_poles()`` (the spool pair kept too):
-steps end within 0.05 %. The high-gain observer from the ring position runs with ``chi`` above the
-oil column (2e4); the tracking observer's gain (four nested Jacobians) is too costly to run here.
+steps end within 0.05 %. The single-output high-gain and tracking observers from the ring
+position converge from 20 % off at a hold (their gains are solved in scaled coordinates: the
+observability map spans 18 decades in SI units); in a fast flow step the ring position alone
+stops observing the state, and the two-output observer (line pressure too) is the one to use.
 """
 import numpy as np
 
