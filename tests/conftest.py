@@ -14,6 +14,19 @@ def constant_e_fluid(E: float = 1.5e9) -> Fluid:
     return Fluid(E0=E, Kp=0.0, air_release=0.0)
 
 
+def observer_relative_errors(res, states) -> dict:
+    """|x_hat - x| per state over its largest magnitude along the run (velocities ``*.v``: at least
+    0.01 m/s), for an observer block named ``observer`` (outputs ``x_hat_<state>``)."""
+    import numpy as np
+    out = {}
+    for path in states:
+        x = np.asarray(res[path])
+        xh = np.asarray(res["observer.x_hat_" + path.replace(".", "_")])
+        scale = max(np.abs(x).max(), 1e-2) if path.endswith(".v") else np.abs(x).max()
+        out[path] = np.abs(xh - x) / scale
+    return out
+
+
 def stiff_two_volumes() -> hn.Circuit:
     """Supply 80 bar -> orifice -> tiny volume -> orifice -> large volume -> laminar leak -> tank:
     eigenvalues ~1e5 and ~1 1/s, one unique stable root."""

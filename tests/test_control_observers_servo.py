@@ -23,6 +23,8 @@ from hydronet.circuits.vane_pump_servo_loop import (flow_reference, two_output_o
                                                     vane_pump_servo_loop)
 from hydronet.control.observers_multi import placed_observer_gain
 
+from conftest import observer_relative_errors
+
 STATES = (CHAMBER_PRESSURE, LINE_PRESSURE, RING_POSITION, "ring.v")
 #: the plant's oil column (its eigenvalues at 24 l/min) kept, the two slow modes moved to -5000 1/s
 POLES = (-2475.68 + 13529.8j, -2475.68 - 13529.8j, -5000.0, -5001.0)
@@ -47,14 +49,8 @@ def beside():
 
 
 def relative_errors(res) -> dict[str, np.ndarray]:
-    """|x_hat - x| per state over its largest magnitude along the run (velocity: at least 0.01 m/s)."""
-    out = {}
-    for path in STATES:
-        x = np.asarray(res[path])
-        xh = np.asarray(res["observer.x_hat_" + path.replace(".", "_")])
-        scale = max(np.abs(x).max(), 1e-2) if path == "ring.v" else np.abs(x).max()
-        out[path] = np.abs(xh - x) / scale
-    return out
+    """Relative estimate errors of the four states (:func:`conftest.observer_relative_errors`)."""
+    return observer_relative_errors(res, STATES)
 
 
 def test_gain_places_the_poles_of_the_scaled_linearization():

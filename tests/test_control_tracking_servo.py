@@ -25,6 +25,8 @@ from hydronet.circuits.vane_pump_servo_loop import column_poles, observer_model,
 from hydronet.control.design import gains_from_poles
 from hydronet.control.observers import observability_scales, tracking_gain
 
+from conftest import observer_relative_errors
+
 STATES = (CHAMBER_PRESSURE, LINE_PRESSURE, RING_POSITION, "ring.v")
 POLES = (-2475.68 + 13529.8j, -2475.68 - 13529.8j, -5000.0, -5001.0)
 Q0 = 4e-4
@@ -32,14 +34,8 @@ T_END = 0.01
 
 
 def relative_errors(res) -> dict[str, np.ndarray]:
-    """|x_hat - x| per state over its largest magnitude along the run (velocity: at least 0.01 m/s)."""
-    out = {}
-    for path in STATES:
-        x = np.asarray(res[path])
-        xh = np.asarray(res["observer.x_hat_" + path.replace(".", "_")])
-        scale = max(np.abs(x).max(), 1e-2) if path == "ring.v" else np.abs(x).max()
-        out[path] = np.abs(xh - x) / scale
-    return out
+    """Relative estimate errors of the four states (:func:`conftest.observer_relative_errors`)."""
+    return observer_relative_errors(res, STATES)
 
 
 def _run(in_loop: bool):
