@@ -177,6 +177,25 @@ class EstimatePorts:
 
     _out: dict[str, str]
 
+    def _declare_estimates(self, model: Any, x0: Any, what: str) -> None:
+        """Check the estimate's start ``x0`` (default ``model.x0``; one finite value per model state)
+        and declare, after ``_declare_model``: the estimate states ``xh_<state>`` (nominal the
+        model's), their RealOutputs ``x_hat_<state>`` (``self._out``) and the plant-input
+        RealInputs ``u`` / ``u_<j>`` (``self._u``)."""
+        import numpy as np
+
+        from ..errors import ParameterError
+        n = model.nx
+        x_start = np.asarray(model.x0 if x0 is None else x0, dtype=float).ravel()
+        if x_start.size != n or not np.all(np.isfinite(x_start)):
+            raise ParameterError(f"{what}: x0 needs {n} finite values ({', '.join(model.states)}), got {x_start}")
+        self._xh = [self._declare("xh_" + mangle(s), Variable(float(x_start[k]), nominal=float(
+            model.x_nominal[k]) if model.x_nominal[k] > 0 else 1.0, description=f"estimate of {s}"))
+            for k, s in enumerate(model.states)]
+        self._out = {s: self._declare("x_hat_" + mangle(s), RealOutput(f"estimate of {s}")) for s in model.states}
+        self._u = [self._declare("u" + ("" if model.nu == 1 else f"_{j}"), RealInput(f"plant input {model.inputs[j]}"))
+                   for j in range(model.nu)]
+
     def estimate_port(self, state: str):
         """The RealOutput with the estimate of model state ``state``."""
         if state not in self._out:

@@ -63,17 +63,13 @@ from typing import Any, Sequence
 import casadi as ca
 import numpy as np
 
-from ..core import Eq, Parameter, RealInput, RealOutput, Variable, der
+from ..core import Eq, Parameter, RealInput, der
 from ..errors import ModelError, ParameterError
-from .blocks import EstimatePorts, ModelBlock, mangle
+from .blocks import EstimatePorts, ModelBlock
 from .design import gains_from_poles, substitute
 
 __all__ = ["HighGainObserver", "ExtendedLuenberger", "TrackingObserver", "ObserverBlock", "tracking_gain",
            "observability_scales"]
-
-
-def _suffix(j: int, n: int) -> str:
-    return "" if n == 1 else f"_{j}"
 
 
 class ObserverBlock(EstimatePorts, ModelBlock):
@@ -101,19 +97,11 @@ class ObserverBlock(EstimatePorts, ModelBlock):
             raise ModelError(f"{what}: one measured output is supported, the model has {model.ny} "
                              f"({model.outputs}); build the observer's model with the measured variable only")
         n = model.nx
-        x_start = np.asarray(model.x0 if x0 is None else x0, dtype=float).ravel()
-        if x_start.size != n or not np.all(np.isfinite(x_start)):
-            raise ParameterError(f"{what}: x0 needs {n} finite values ({', '.join(model.states)}), got {x_start}")
         self.measured = list(model.outputs)
         self._begin_declarations()
         self._declare_model(model)
-        self._xh = [self._declare("xh_" + mangle(s), Variable(float(x_start[k]), nominal=float(
-            model.x_nominal[k]) if model.x_nominal[k] > 0 else 1.0, description=f"estimate of {s}"))
-            for k, s in enumerate(model.states)]
-        self._out = {s: self._declare("x_hat_" + mangle(s), RealOutput(f"estimate of {s}")) for s in model.states}
+        self._declare_estimates(model, x0, what)
         self._y = self._declare("y", RealInput(f"measurement of {model.outputs[0]}"))
-        self._u = [self._declare("u" + _suffix(j, model.nu), RealInput(f"plant input {model.inputs[j]}"))
-                   for j in range(model.nu)]
         self._c = [self._declare(f"c_{j}", Parameter(float(coeffs[j]), f"1/s^{n - j}", description=
                                  f"coefficient of s^{j} of the observer's characteristic polynomial"))
                    for j in range(n)]

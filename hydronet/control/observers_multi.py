@@ -31,9 +31,9 @@ import casadi as ca
 import numpy as np
 import scipy.signal
 
-from ..core import Eq, RealInput, RealOutput, Variable, der
+from ..core import Eq, RealInput, der
 from ..errors import ModelError, ParameterError
-from .blocks import EstimatePorts, ModelBlock, mangle
+from .blocks import EstimatePorts, ModelBlock
 
 __all__ = ["PlacedGainObserver", "placed_observer_gain"]
 
@@ -124,22 +124,12 @@ class PlacedGainObserver(EstimatePorts, ModelBlock):
         if not isinstance(model, AffineModel):
             raise ModelError(f"PlacedGainObserver: the first argument must be an AffineModel, got "
                              f"{type(model).__name__}")
-        n = model.nx
-        x_start = np.asarray(model.x0 if x0 is None else x0, dtype=float).ravel()
-        if x_start.size != n or not np.all(np.isfinite(x_start)):
-            raise ParameterError(f"PlacedGainObserver: x0 needs {n} finite values ({', '.join(model.states)}), "
-                                 f"got {x_start}")
         self.gain, self.placed_poles = placed_observer_gain(model, poles, at, u)
         self.measured = list(model.outputs)
         self._begin_declarations()
         self._declare_model(model)
-        self._xh = [self._declare("xh_" + mangle(s), Variable(float(x_start[k]), nominal=float(
-            model.x_nominal[k]) if model.x_nominal[k] > 0 else 1.0, description=f"estimate of {s}"))
-            for k, s in enumerate(model.states)]
-        self._out = {s: self._declare("x_hat_" + mangle(s), RealOutput(f"estimate of {s}")) for s in model.states}
+        self._declare_estimates(model, x0, "PlacedGainObserver")
         self._y = [self._declare(f"y_{k}", RealInput(f"measurement of {path}")) for k, path in enumerate(model.outputs)]
-        self._u = [self._declare("u" + ("" if model.nu == 1 else f"_{j}"), RealInput(f"plant input {model.inputs[j]}"))
-                   for j in range(model.nu)]
         super().__init__(**kwargs)
 
     def measurement_port(self, k: int = 0):
